@@ -9,7 +9,7 @@ action_mode: eigengrasp                  # eigengrasp: 6 arm + k coefficients; r
 num_eigengrasps: 9                       # k (GRAB eigengrasps; 1, 3, 9, 18, 36, 45)
 retarget_objective: dexpilot             # which trained retarget network to load (cache/retarget/<hand>)
 allow_standin_retarget: false            # true: fall back to a linear stand-in when no network exists (tests)
-action_moving_average: 1.0               # targets = a * new + (1 - a) * previous (1.0: no smoothing, CrossDex)
+action_moving_average: 0.1               # targets = a * new + (1 - a) * previous, arm and hand (official CrossDex: 0.1)
 obs_hand_dof: false                      # add hand joint positions, padded to the largest hand (baselines)
 obs_embodiment_label: false              # add a one-hot hand label over cfg/hands (MT-Raw-OA/-O)
 obs_mount_offset: false                  # add the sampled mount offset (ablation)
@@ -26,4 +26,5 @@ friction_range: null                     # e.g. [0.7, 1.3]: per-world scaling of
 mass_range: null                         # e.g. [0.5, 2.0]: per-world scaling of object mass and inertia
 max_joint_velocity: 100.0                # |qvel| above this marks a world as exploded (it is reset)
 reward:
+  distance_clip: 0.5                     # tip and palm distances capped here in r_dis (official CrossDex code)
   object_point: com                      # distances and H from the object's centre of mass ("base": frame origin)

@@ -7,6 +7,7 @@ runner:
   check_for_nan: true
   logger: tensorboard
   obs_groups: {actor: [policy], critic: [policy]}
+  tf32: true                     # CUDA only: TF32 matmuls (crossdex.rl.runner); not an rsl-rl key
 algorithm:
   class_name: PPO
   num_learning_epochs: 5

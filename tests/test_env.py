@@ -96,7 +96,8 @@ def test_reward_matches_numpy_reference():
     near = (tip < cfg.tip_near) | (palm < cfg.palm_near)
     err = np.abs(h - cfg.goal_height)
     r_height = np.where(near, 0.9 - 2 * err + (h - cfg.goal_height) + 1 / (err + 1), 0.0)
-    expected = -2 * tip - palm + r_height - 0.3 * xy
+    clip = cfg.distance_clip
+    expected = -2 * np.minimum(tip, clip) - np.minimum(palm, clip) + r_height - 0.3 * xy
     np.testing.assert_allclose(rew.numpy()[keep.numpy()], expected[keep.numpy()], rtol=1e-5, atol=1e-5)
 
 

@@ -132,6 +132,18 @@ def test_unknown_scene_key_is_rejected():
         load_scene_cfg(timestepp=0.01)
 
 
+def test_command_line_overrides_are_read_as_yaml_and_checked():
+    from crossdex.config import parse_overrides
+
+    over = parse_overrides(["substeps=2", "contact_solref=[0.02, 1.0]", "cone=elliptic"], "--scene")
+    assert over == {"substeps": 2, "contact_solref": [0.02, 1.0], "cone": "elliptic"}
+    assert load_scene_cfg(**over).timestep == pytest.approx(1 / 120)
+    with pytest.raises(ConfigError, match="--scene 'substeps': expected KEY=VALUE"):
+        parse_overrides(["substeps"], "--scene")
+    with pytest.raises(ConfigError, match="unknown key 'substep'"):
+        load_scene_cfg(**parse_overrides(["substep=2"], "--scene"))
+
+
 def test_missing_asset_root_names_the_variable(monkeypatch, tmp_path):
     from crossdex.paths import asset_root
 

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import torch
-import yaml
 
+from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
@@ -85,21 +86,10 @@ def bench(num_envs: int, args: argparse.Namespace) -> dict:
               "ls_iterations": env.scene.ls_iterations, "stream_per_model": env.scene.stream_per_model,
               "scene_overrides": args.scene}
     path = write_result("env_bench", f"{num_envs}envs", metrics, config, device=args.device,
-                        wall_s=env_time + physics_time)
+                        wall_s=env_time + physics_time, out_dir=args.results_dir)
     print(metrics, "->", path, flush=True)
     env.close()
     return metrics
-
-
-def parse_overrides(items: list[str]) -> dict:
-    """``["substeps=2", "cone=elliptic"]`` -> ``{"substeps": 2, "cone": "elliptic"}`` (values read as YAML)."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--scene {item!r}: expected KEY=VALUE, e.g. substeps=2")
-        out[key] = yaml.safe_load(value)
-    return out
 
 
 def main() -> None:
@@ -111,10 +101,11 @@ def main() -> None:
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--results-dir", type=Path, default=None, help="where the env_bench JSON goes (docs/results)")
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides to compare settings, e.g. substeps=2 ls_iterations=20")
     args = p.parse_args()
-    args.scene = parse_overrides(args.scene)
+    args.scene = parse_overrides(args.scene, "--scene")
     for n in (int(x) for x in args.envs.split(",")):
         bench(n, args)
 

@@ -71,3 +71,17 @@ def override(obj: T, **changes: Any) -> T:
         if key not in names:
             raise ConfigError(f"unknown key {key!r}; valid keys: {', '.join(sorted(names))}")
     return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
+
+
+def parse_overrides(items: list[str], flag: str) -> dict[str, Any]:
+    """``["substeps=2", "cone=elliptic"]`` -> ``{"substeps": 2, "cone": "elliptic"}`` (values read as YAML)."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"{flag} {item!r}: expected KEY=VALUE, e.g. substeps=2")
+        try:
+            out[key] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{flag} {item!r}: the value is not valid YAML") from exc
+    return out

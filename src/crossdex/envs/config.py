@@ -24,7 +24,7 @@ class GraspEnvCfg:
     num_eigengrasps: int = 9
     retarget_objective: str = "dexpilot"
     allow_standin_retarget: bool = False
-    action_moving_average: float = 1.0
+    action_moving_average: float = 0.1
     obs_hand_dof: bool = False
     obs_embodiment_label: bool = False
     obs_mount_offset: bool = False

@@ -19,6 +19,9 @@ class RewardCfg:
     # height minus its rest height above the object base (so H = 0.3 on the table, upright or not, and tipping an
     # object over does not look like lifting it); "base": the object frame origin (the base of a YCB mesh).
     object_point: str = "com"
+    # r_dis caps each distance here (the official code's 0.5 m), so a hand flung far away is not punished without
+    # bound; the "near" tests and the success condition use the raw distances. None: no cap.
+    distance_clip: float | None = 0.5
     goal_height: float = 0.6  # H target (m); H starts at the table top, 0.3
     height_tolerance: float = 0.05
     tip_near: float = 0.12  # mean fingertip-object distance that counts as "near"
@@ -54,6 +57,8 @@ def reward_terms(tip_dist: torch.Tensor, palm_dist: torch.Tensor, height: torch.
     height H; ``xy_dist``: horizontal distance of the object from its start; ``success``: bool, this step
     completes the required run of consecutive lifted steps.
     """
+    if cfg.distance_clip is not None:
+        tip_dist, palm_dist = tip_dist.clamp(max=cfg.distance_clip), palm_dist.clamp(max=cfg.distance_clip)
     r_dis = -cfg.tip_weight * tip_dist - cfg.palm_weight * palm_dist
     err = (height - cfg.goal_height).abs()
     shaped = 0.9 - 2.0 * err + (height - cfg.goal_height) + 1.0 / (err + 1.0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import torch
 import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
 
@@ -31,6 +32,11 @@ class CrossDexRunner(OnPolicyRunner):
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         self.saved_paths: list[str] = []  # checkpoints this process wrote
+        train_cfg = dict(train_cfg)
+        if train_cfg.pop("tf32", False) and str(device).startswith("cuda"):
+            # TF32 tensor-core matmuls for the 1024-wide MLPs (PPO update, inference, retarget nets); CPU unaffected.
+            torch.backends.cuda.matmul.allow_tf32 = True
+            torch.backends.cudnn.allow_tf32 = True
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
 
     def _configure_multi_gpu(self) -> None:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import torch
 
+from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands, test_hand_names
@@ -31,6 +32,7 @@ from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.runner import CrossDexRunner
+from crossdex.scene.config import load_scene_cfg
 
 
 def latest_checkpoint(run_dir: Path) -> Path | None:
@@ -57,6 +59,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--action-mode", default="eigengrasp", choices=["eigengrasp", "raw"],
                    help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
+    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/env.yaml overrides, e.g. action_moving_average=0.2 mass_range=[0.5,1.5]")
+    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
     add_method_args(p)  # --method (crossdex, mt_raw_oa, mt_raw_a, mt_raw_o) and the ablation knobs
     p.add_argument("--results-dir", type=Path, default=None)
     p.add_argument("--no-record", dest="record", action="store_false", help="skip ONNX, MCAP and image strip")
@@ -65,7 +71,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="torch.distributed backend under torchrun (default: nccl on CUDA, gloo on the CPU)")
     p.add_argument("--dump-rank-state", type=Path, default=None,
                    help="every rank writes its final weights and what it wrote to DIR/rank<r>.pt (sync checks)")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
+    return args
 
 
 def make_env(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
@@ -73,8 +81,8 @@ def make_env(args: argparse.Namespace, hands: list[str], num_envs: int, success_
     cfg = load_env_cfg(num_envs=num_envs, hands=hands, objects=[args.object], device=args.device,
                        seed=args.seed if seed is None else seed,
                        success_steps=success_steps, allow_standin_retarget=args.allow_standin_retarget,
-                       **overrides_from_args(args)[1])
-    return GraspEnv(cfg)
+                       **{**overrides_from_args(args)[1], **args.env})
+    return GraspEnv(cfg, scene=load_scene_cfg(**args.scene))
 
 
 def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[str]:
@@ -200,7 +208,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     config = {"object": args.object, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective, "device": args.device,
               "method": overrides_from_args(args)[0], **{k: getattr(env.cfg, k) for k in sorted(variant_keys())},
-              "world_size": info.world_size, "envs_per_rank": args.envs,
+              "env_overrides": args.env, "scene_overrides": args.scene, "world_size": info.world_size, "envs_per_rank": args.envs,
               "dist_backend": backend if info.is_distributed else None,
               "resumed": args.resume, "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
     path = write_result("teacher_eval", args.object, metrics, config, device=args.device, wall_s=time.time() - t0,
