@@ -15,6 +15,7 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.errors import ConfigError
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
 
@@ -105,7 +106,10 @@ def main() -> None:
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides to compare settings, e.g. substeps=2 ls_iterations=20")
     args = p.parse_args()
-    args.scene = parse_overrides(args.scene, "--scene")
+    try:
+        args.scene = parse_overrides(args.scene, "--scene")
+    except ConfigError as exc:
+        p.error(str(exc))  # one usage line, exit status 2
     for n in (int(x) for x in args.envs.split(",")):
         bench(n, args)
 

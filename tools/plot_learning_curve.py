@@ -47,18 +47,20 @@ def smooth(values: list[float], window: int) -> list[float]:
     return out
 
 
+def plot_group(ax, scalars: dict[str, dict[int, float]], prefix: str, samples_per_iter: int, window: int) -> None:
+    """One line per tag ``<prefix>/<name>``, smoothed, against samples (millions), labelled ``<name>``."""
+    for tag in sorted(t for t in scalars if t.startswith(prefix + "/")):
+        steps = sorted(scalars[tag])
+        ax.plot([s * samples_per_iter / 1e6 for s in steps], smooth([scalars[tag][s] for s in steps], window),
+                label=tag.split("/", 1)[1])
+
+
 def plot(scalars: dict[str, dict[int, float]], samples_per_iter: int, title: str, out: Path, window: int) -> Path:
     fig, (ax_s, ax_r) = plt.subplots(1, 2, figsize=(11, 4))
-    for tag in sorted(t for t in scalars if t.startswith("Success/")):
-        steps = sorted(scalars[tag])
-        x = [s * samples_per_iter / 1e6 for s in steps]
-        ax_s.plot(x, smooth([scalars[tag][s] for s in steps], window), label=tag.split("/", 1)[1])
+    plot_group(ax_s, scalars, "Success", samples_per_iter, window)
     ax_s.set(xlabel="samples (M)", ylabel="success rate of finished episodes", ylim=(0, 1), title=title)
     ax_s.legend(loc="upper left")
-    for tag in sorted(t for t in scalars if t.startswith("Episode_Reward/")):
-        steps = sorted(scalars[tag])
-        ax_r.plot([s * samples_per_iter / 1e6 for s in steps], smooth([scalars[tag][s] for s in steps], window),
-                  label=tag.split("/", 1)[1])
+    plot_group(ax_r, scalars, "Episode_Reward", samples_per_iter, window)
     ax_r.set(xlabel="samples (M)", ylabel="episode sum", title="reward terms per episode")
     ax_r.legend(loc="lower right")
     fig.tight_layout()

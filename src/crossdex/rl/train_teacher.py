@@ -21,7 +21,7 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import CrossDexError
+from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.paths import REPO_ROOT
 from crossdex.results import write_result
@@ -72,7 +72,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--dump-rank-state", type=Path, default=None,
                    help="every rank writes its final weights and what it wrote to DIR/rank<r>.pt (sync checks)")
     args = p.parse_args(argv)
-    args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
+    try:
+        args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
+    except ConfigError as exc:
+        p.error(str(exc))  # one usage line, exit status 2
     return args
 
 
@@ -208,7 +211,8 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     config = {"object": args.object, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective, "device": args.device,
               "method": overrides_from_args(args)[0], **{k: getattr(env.cfg, k) for k in sorted(variant_keys())},
-              "env_overrides": args.env, "scene_overrides": args.scene, "world_size": info.world_size, "envs_per_rank": args.envs,
+              "env_overrides": args.env, "scene_overrides": args.scene,
+              "world_size": info.world_size, "envs_per_rank": args.envs,
               "dist_backend": backend if info.is_distributed else None,
               "resumed": args.resume, "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
     path = write_result("teacher_eval", args.object, metrics, config, device=args.device, wall_s=time.time() - t0,
