@@ -12,7 +12,7 @@ from crossdex.rl.train_teacher import latest_checkpoint, main
 
 ARGS = ["--object", "box", "--hands", "allegro,ability", "--envs", "16", "--device", "cpu", "--eval-episodes", "4",
         "--eval-envs", "4", "--eval-hands", "train", "--allow-standin-retarget", "--save-interval", "1",
-        "--record-steps", "20"]
+        "--record-steps", "20", "--env", "fall_height=0.15", "--scene", "hand_damping=0.2"]
 
 
 @pytest.fixture(scope="module")
@@ -92,6 +92,10 @@ def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
     out = eval_main(["--ckpt", str(latest_checkpoint(root / "run")), "--hands", "leap", "--envs-per-hand", "4",
                      "--episodes", "4", "--device", "cpu", "--allow-standin-retarget", "--results-dir", str(tmp_path)])
     assert set(out["metrics"]["success"]) == {"leap"} and out["metrics"]["object"] == "box"
+    # The evaluation env has the physics and settings of training, --env / --scene overrides included.
+    config = json.loads(out["result_path"].read_text())["config"]
+    assert config["fall_height"] == 0.15 and config["scene"]["hand_damping"] == 0.2
+    assert config["action_mode"] == "eigengrasp" and config["scene"]["substeps"] == 4
 
 
 class _FakeRunner:

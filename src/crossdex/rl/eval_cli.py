@@ -22,8 +22,8 @@ from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import evaluate_by_object
-from crossdex.rl.experts import SHARED_ENV_KEYS
-from crossdex.rl.runner import CrossDexRunner
+from crossdex.rl.runner import CrossDexRunner, saved_env_settings
+from crossdex.scene.config import load_scene_cfg
 
 
 def policy_from_checkpoint(ckpt: dict, env: GraspEnv, device: str):
@@ -57,13 +57,14 @@ def main(argv: list[str] | None = None) -> dict:
         objects = list(saved["objects"])
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
-    env_keys = {k: saved[k] for k in SHARED_ENV_KEYS}
+    env_keys, scene_keys = saved_env_settings(saved)  # the physics and reward the policy was trained in
     per_object, skipped = {o: {} for o in objects}, {}
     for hand in resolve_hands(args.hands):
         try:
             env = GraspEnv(load_env_cfg(num_envs=max(args.envs_per_hand, len(objects)), hands=[hand], objects=objects,
                                         device=args.device, seed=args.seed, success_steps=30, student_obs=is_student,
-                                        allow_standin_retarget=args.allow_standin_retarget, **env_keys))
+                                        allow_standin_retarget=args.allow_standin_retarget, **env_keys),
+                         scene=load_scene_cfg(**scene_keys))
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"{hand}: skipped ({exc})")
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> dict:
               "criterion_steps": 30, "train_hands": saved["hands"], "not_evaluated": skipped,
               "checkpoint": str(args.ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
-              **env_keys}
+              **env_keys, "scene": scene_keys}
     if is_student:
         kind, what = "student_eval", f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}

@@ -32,8 +32,9 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
-from crossdex.rl.runner import CrossDexRunner
+from crossdex.rl.runner import CrossDexRunner, saved_env_settings
 from crossdex.rl.train_teacher import latest_checkpoint
+from crossdex.scene.config import load_scene_cfg
 
 NO_PRETRAIN = "no_pretrain"
 ALGORITHM = "crossdex.rl.kl_ppo:KLRegularizedPPO"
@@ -115,11 +116,11 @@ def resolve_method(method: str | None, saved_env: dict | None, path: Path | None
     return found
 
 
-def env_settings(saved_env: dict | None) -> dict[str, Any]:
-    """Env keys shared with the pretrained policy (all of ``infos.env`` but its hands and objects)."""
+def env_settings(saved_env: dict | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Env and scene settings shared with the pretrained policy (all it was trained with but hands and objects)."""
     if saved_env is None:
-        return method_overrides("crossdex")
-    return {k: v for k, v in saved_env.items() if k not in ("objects", "hands")}
+        return method_overrides("crossdex"), {}
+    return saved_env_settings(saved_env)
 
 
 def resolve_objects_arg(spec: str | None, saved_env: dict | None) -> list[str]:
@@ -191,6 +192,7 @@ class Plan:
     kl_coef: float
     objects: list[str]
     settings: dict[str, Any]
+    scene_settings: dict[str, Any]
     run_dir: Path
     pretrained: dict | None  # the --from checkpoint
     pretrained_hands: list[str]
@@ -213,13 +215,13 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
     objects = resolve_objects_arg(args.object, saved_env)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "finetune" / run_tag(args.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
-    return Plan(method, kl_coef, objects, env_settings(saved_env), run_dir, pre, hands)
+    return Plan(method, kl_coef, objects, *env_settings(saved_env), run_dir, pre, hands)
 
 
 def make_env(args: argparse.Namespace, p: Plan, num_envs: int, **overrides: Any) -> GraspEnv:
     return GraspEnv(load_env_cfg(num_envs=num_envs, hands=[args.hand], objects=p.objects, device=args.device,
                                  seed=args.seed, allow_standin_retarget=args.allow_standin_retarget, **p.settings,
-                                 **overrides))
+                                 **overrides), scene=load_scene_cfg(**p.scene_settings))
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -24,7 +24,9 @@ from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
+from crossdex.rl.runner import saved_env_settings
 from crossdex.rl.train_teacher import evaluation_hands
+from crossdex.scene.config import load_scene_cfg
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -51,27 +53,36 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def _env_settings(checkpoints: dict[str, Path]) -> dict:
-    """The action space and observation flags the teachers share (they must all agree)."""
-    settings: dict | None = None
+def _env_settings(checkpoints: dict[str, Path]) -> tuple[dict, dict]:
+    """The env and scene settings the teachers were trained with (action space, observation flags, physics,
+    reward); they must all agree, since the student learns in one env."""
+    first: tuple[str, tuple[dict, dict]] | None = None
     for obj, path in checkpoints.items():
         saved = (load_checkpoint(path, mmap=True).get("infos") or {}).get("env") or {}  # reads the infos only
-        mine = {k: saved[k] for k in SHARED_ENV_KEYS if k in saved}
-        if settings is not None and mine != settings:
-            raise ConfigError(f"teacher of {obj} ({path}) has env settings {mine}, others have {settings}")
-        settings = mine
-    return settings or {}
+        mine = saved_env_settings(saved)
+        if first is None:
+            first = (obj, mine)
+            continue
+        flat_a, flat_b = ({f"{part}.{k}": v for part, d in zip(("env", "scene"), s) for k, v in d.items()}
+                          for s in (first[1], mine))
+        key = next((k for k in sorted({*flat_a, *flat_b}) if flat_a.get(k) != flat_b.get(k)), None)
+        if key is not None:
+            raise ConfigError(f"teacher of {obj} ({path}) was trained with {key} = {flat_b.get(key)!r}, the teacher "
+                              f"of {first[0]} with {flat_a.get(key)!r}: distil teachers trained in the same env")
+    return first[1] if first else ({}, {})
 
 
-def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num_envs: int, settings: dict,
-             success_steps: int = 60) -> GraspEnv:
+def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num_envs: int,
+             settings: tuple[dict, dict], success_steps: int = 60) -> GraspEnv:
+    env_settings, scene_settings = settings
     return GraspEnv(load_env_cfg(num_envs=num_envs, hands=hands, objects=objects, device=args.device,
                                  seed=args.seed, student_obs=True, success_steps=success_steps,
-                                 allow_standin_retarget=args.allow_standin_retarget, **settings))
+                                 allow_standin_retarget=args.allow_standin_retarget, **env_settings),
+                    scene=load_scene_cfg(**scene_settings))
 
 
 def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: list[str], objects: list[str],
-                     settings: dict, envs_per_hand: int
+                     settings: tuple[dict, dict], envs_per_hand: int
                      ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]], dict[str, str]]:
     """``{object: {hand: rate}}`` for the student and (optionally) its teachers (``trainer.experts``, which
     label by object index and so serve any env over the same objects); hands that cannot be built."""
@@ -136,7 +147,8 @@ def main(argv: list[str] | None = None) -> dict:
                "teacher_success_per_object": teachers, "criterion_steps": 30, "train_hands": hands,
                "not_evaluated": skipped, "checkpoint": str(newest_checkpoint(run_dir, "student"))}
     config = {"objects": objects, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
-              "device": args.device, "experts": {o: str(p) for o, p in checkpoints.items()}, **settings,
+              "device": args.device, "experts": {o: str(p) for o, p in checkpoints.items()}, **settings[0],
+              "scene": settings[1],
               "dagger": {k: v for k, v in cfg.__dict__.items() if k != "student"}, "student": cfg.student.to_dict(),
               "resumed": args.resume}
     path = write_result("student_eval", tag, metrics, config, device=args.device, wall_s=time.time() - t0,
