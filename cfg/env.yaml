@@ -24,6 +24,7 @@ reset_object_xy_noise: 0.01              # m, uniform
 mount_noise_std: 0.01                    # m per axis, Gaussian, resampled at every reset
 friction_range: null                     # e.g. [0.7, 1.3]: per-world scaling of object friction
 mass_range: null                         # e.g. [0.5, 2.0]: per-world scaling of object mass and inertia
+object_scales: null                      # e.g. [0.9, 1.0, 1.1]: worlds split over these object sizes (variants)
 max_joint_velocity: 100.0                # |qvel| above this marks a world as exploded (it is reset)
 reward:
   distance_clip: 0.5                     # tip and palm distances capped here in r_dis (official CrossDex code)

@@ -231,3 +231,39 @@ def test_mass_randomization_scales_each_worlds_object_and_its_response_to_a_push
     torch.testing.assert_close(moved, moved.mean().expand_as(moved), rtol=0.02, atol=1e-9)
     with pytest.raises(ConfigError, match="mass_range"):
         load_env_cfg(mass_range=[2.0, 1.0])
+
+
+def test_object_scale_randomization_sizes_each_worlds_object_its_mass_and_its_cloud():
+    """object_scales [0.8, 1.25]: worlds split over the two sizes; collision meshes, inertia and the point cloud
+    follow each world's size, and both sizes come to rest on the table."""
+    from crossdex.objects.catalog import mesh_bounds
+
+    scales = (0.8, 1.25)
+    env = make_env(num_envs=8, hands=["allegro", "leap"], objects=["025_mug"], object_scales=list(scales),
+                   student_obs=True)
+    expected = torch.tensor([0.8, 0.8, 1.25, 1.25] * 2)
+    torch.testing.assert_close(env.object_scale, expected)
+    assert env.object_index.tolist() == [0] * 8
+    n_pose = 6 + 15
+    clouds = env.get_observations()["student"][:, n_pose:n_pose + 512 * 3].reshape(8, 512, 3)
+    extents = np.sort((clouds.amax(1) - clouds.amin(1)).numpy(), axis=1)
+    b = mesh_bounds("025_mug")
+    for e, s in enumerate(expected.tolist()):
+        np.testing.assert_allclose(extents[e], np.sort(b[1] - b[0]) * s, atol=0.008, err_msg=f"env {e}")
+    ratio = scales[1] / scales[0]
+    for g in env.groups:
+        m = g.sim.model
+        rbound = g.sim.view(m.geom_rbound)[:, g.obj_geoms[0]]
+        torch.testing.assert_close(rbound[2] / rbound[0], torch.tensor(ratio), rtol=1e-4, atol=0)
+        mass, inertia = g.body_mass[:, g.obj_body], g.body_inertia[:, g.obj_body]
+        torch.testing.assert_close(mass[2], mass[0])  # fixed mass (0.1 kg) at every size
+        torch.testing.assert_close(inertia[2] / inertia[0], torch.full((3,), ratio**2), rtol=1e-3, atol=0)
+        torch.testing.assert_close(g.obj_com_local[2] / g.obj_com_local[0], torch.full((3,), ratio), rtol=1e-3,
+                                   atol=1e-6)
+        for _ in range(30):  # 0.5 s of physics with the arm holding its start pose
+            g.sim.step()
+        g.sim.synchronize()
+        com_height = g.xipos[:, g.obj_body, 2] - env.scene.table_top
+        torch.testing.assert_close(com_height, g.obj_com_local[:, 2], atol=0.004, rtol=0)
+    with pytest.raises(ConfigError, match="object scales"):
+        load_env_cfg(object_scales=[1.0, -0.5])

@@ -8,6 +8,7 @@ from crossdex.config import from_dict, read_yaml
 from crossdex.envs.rewards import RewardCfg
 from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
+from crossdex.scene.variants import check_scales
 
 ACTION_MODES = ("eigengrasp", "raw")
 
@@ -39,6 +40,7 @@ class GraspEnvCfg:
     mount_noise_std: float = 0.01
     friction_range: tuple[float, float] | None = None
     mass_range: tuple[float, float] | None = None
+    object_scales: tuple[float, ...] | None = None
     max_joint_velocity: float = 100.0
     reward: RewardCfg = field(default_factory=RewardCfg)
 
@@ -53,6 +55,11 @@ class GraspEnvCfg:
             r = getattr(self, name)
             if r is not None and not (len(r) == 2 and 0.0 < r[0] <= r[1]):
                 raise ConfigError(f"{name} {list(r)} must be [low, high] with 0 < low <= high")
+        if self.object_scales is not None:
+            check_scales(self.object_scales)
+            if "box" in self.objects:
+                raise ConfigError("object_scales: the primitive 'box' has one size; use YCB objects or drop "
+                                  "object_scales")
         if not self.objects:
             raise ConfigError("objects is empty: name at least one YCB object (or 'box')")
         if len(set(self.objects)) != len(self.objects):

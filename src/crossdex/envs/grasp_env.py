@@ -59,9 +59,12 @@ class GraspEnv(VecEnv):
         self.hands = [load_hand(h) for h in cfg.hands]
         counts = split_envs(cfg.num_envs, len(self.hands))
         self.slices = [slice(sum(counts[:i]), sum(counts[: i + 1])) for i in range(len(counts))]
-        self.groups = [HandGroup(h, cfg.objects, n, self.scene, cfg.device) for h, n in zip(self.hands, counts)]
-        # object_index[e]: which of cfg.objects env e holds (every hand's worlds are split over all objects)
+        self.groups = [HandGroup(h, cfg.objects, n, self.scene, cfg.device, cfg.object_scales or (1.0,))
+                       for h, n in zip(self.hands, counts)]
+        # object_index[e]: which of cfg.objects env e holds (every hand's worlds are split over all objects);
+        # object_scale[e]: the size of that object (object_scales; 1 without scale randomization)
         self.object_index = torch.cat([g.world_object for g in self.groups]).to(self.device)
+        self.object_scale = torch.cat([g.world_scale for g in self.groups]).to(self.device)
         self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
 
         registry = hand_names()
@@ -162,7 +165,8 @@ class GraspEnv(VecEnv):
             if self.common_step % self.cfg.resample_points_every == 0:
                 self.point_ids.copy_(torch.randint(0, self.points.shape[1], self.point_ids.shape,
                                                    device=self.device, generator=self.gen))
-            local = self.points[self.object_index[:, None], self.point_ids]  # (N, P, 3) object frame
+            local = self.points[self.object_index[:, None], self.point_ids]  # (N, P, 3) object frame, scale 1
+            local = local * self.object_scale[:, None, None]
             quat = s["object_quat"][:, None].expand(-1, local.shape[1], 4)
             world = quat_apply(quat, local) + s["object_pos"][:, None]
             cloud = self._to_base(world).flatten(1)

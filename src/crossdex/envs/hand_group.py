@@ -21,29 +21,34 @@ MASS_FIELDS = ("body_mass", "body_inertia", "body_subtreemass")  # batched per w
 class HandGroup:
     """``num_envs`` worlds of ``hand`` with one of ``objects`` each; tensors are zero-copy views of the simulator.
 
-    With several objects the worlds are split over them in contiguous blocks (per-world variants,
-    :mod:`crossdex.scene.variants`); ``world_object[w]`` is the index into ``objects`` of world ``w``.
+    With several objects, or several object scales, the worlds are split over the (object, scale) pairs in
+    contiguous blocks (per-world variants, :mod:`crossdex.scene.variants`); ``world_object[w]`` is the index into
+    ``objects`` of world ``w`` and ``world_scale[w]`` the size its object has.
     """
 
-    def __init__(self, hand: HandCfg, objects: Sequence[str], num_envs: int, scene: SceneCfg, device: str):
+    def __init__(self, hand: HandCfg, objects: Sequence[str], num_envs: int, scene: SceneCfg, device: str,
+                 object_scales: Sequence[float] = (1.0,)):
         self.hand, self.num_envs, self.objects = hand, num_envs, tuple(objects)
         batch = {"body_pos": num_envs, "geom_friction": num_envs, **{f: num_envs for f in MASS_FIELDS}}
         self.variants: VariantScene | None = None
-        world_to_variant = np.zeros(num_envs, dtype=np.int64)
-        if len(self.objects) == 1:
+        world_object, world_scale = np.zeros(num_envs, dtype=np.int64), np.ones(num_envs)
+        if len(self.objects) == 1 and tuple(object_scales) == (1.0,):
             spec, self.info = build_scene_spec(hand, self.objects[0], scene)
             self.mjm: mujoco.MjModel = spec.compile()
         else:
-            self.variants = build_variant_scene(hand, self.objects, scene)
+            self.variants = build_variant_scene(hand, self.objects, scene, object_scales)
             self.mjm, self.info = self.variants.mjm, self.variants.info
-            world_to_variant = allocate_worlds(num_envs, len(self.objects))
+            world_to_variant = allocate_worlds(num_envs, self.variants.num_variants)
+            world_object = self.variants.variant_object(world_to_variant)
+            world_scale = self.variants.variant_scale(world_to_variant)
             batch.update({f: num_envs for f in VARIANT_FIELDS})
         self.sim = WarpSim(self.mjm, num_envs, substeps=scene.substeps, nconmax=scene.nconmax, njmax=scene.njmax,
                            device=device, batch_sizes=batch, own_stream=scene.stream_per_model)
         if self.variants is not None:
             self.sim.write_model_fields(self.variants.world_fields(world_to_variant))
         dev = self.sim.torch_device
-        self.world_object = torch.as_tensor(world_to_variant, device=dev)
+        self.world_object = torch.as_tensor(world_object, device=dev)
+        self.world_scale = torch.as_tensor(world_scale, dtype=torch.float32, device=dev)
         m = self.mjm
 
         def qadr(names):

@@ -193,15 +193,20 @@ class MassProperties:
         return [float(i[0, 0]), float(i[1, 1]), float(i[2, 2]), float(i[0, 1]), float(i[0, 2]), float(i[1, 2])]
 
 
-def mass_properties(name: str, cfg: MassCfg | None = None, *, repair: bool = True) -> MassProperties:
+def mass_properties(name: str, cfg: MassCfg | None = None, *, repair: bool = True,
+                    scale: float = 1.0) -> MassProperties:
     """Uniform-density mass properties of the (repaired) mesh, scaled to the configured mass.
 
     ``mode: fixed`` gives every object ``mass_kg`` (0.1 kg, as the paper's URDFs); ``density`` uses
-    ``density_kg_m3`` x volume. A mesh that is still open after repair uses its convex hull.
+    ``density_kg_m3`` x volume. A mesh that is still open after repair uses its convex hull. ``scale`` sizes the
+    mesh uniformly about its frame origin first (object-scale randomization).
     """
     cfg = default_cfg().mass if cfg is None else cfg
     object_info(name)
     mesh = load_mesh(name, repair=repair)
+    if scale != 1.0:
+        mesh = mesh.copy()
+        mesh.apply_scale(scale)
     source = "mesh"
     if not (mesh.is_watertight and mesh.volume > 0):
         mesh, source = mesh.convex_hull, "convex_hull"

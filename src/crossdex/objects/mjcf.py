@@ -11,27 +11,36 @@ from crossdex.objects.catalog import DecomposeCfg, MassCfg, MjcfCfg, default_cfg
 from crossdex.objects.decompose import decompose, mass_properties
 
 
-def _mesh_asset(spec: mujoco.MjSpec, name: str, file: str, maxhullvert: int) -> str:
+def _mesh_asset(spec: mujoco.MjSpec, name: str, file: str, maxhullvert: int, scale: float = 1.0) -> str:
     """Add mesh asset ``name`` once per spec (a second object of the same kind reuses it)."""
     if spec.mesh(name) is None:
-        spec.add_mesh(name=name, file=file, maxhullvert=maxhullvert)
+        spec.add_mesh(name=name, file=file, maxhullvert=maxhullvert, scale=[scale] * 3)
     return name
 
 
+def scaled_name(name: str, scale: float = 1.0) -> str:
+    """Asset prefix of object ``name`` at ``scale``: the name itself at 1, else ``<name>_x<scale>``."""
+    return name if scale == 1.0 else f"{name}_x{scale:g}"
+
+
 def object_mesh_assets(spec: mujoco.MjSpec, name: str, cfg: MjcfCfg | None = None,
-                       decompose_cfg: DecomposeCfg | None = None) -> tuple[list[str], str | None]:
+                       decompose_cfg: DecomposeCfg | None = None, scale: float = 1.0) -> tuple[list[str], str | None]:
     """Add ``name``'s convex-piece meshes (``<name>_piece_XX``) and, if ``cfg.visual``, its visual mesh
-    (``<name>_visual``) to ``spec`` once; return the piece asset names and the visual one (or None)."""
+    (``<name>_visual``) to ``spec`` once; return the piece asset names and the visual one (or None). At a
+    ``scale`` other than 1 the meshes are sized about the object frame origin and named ``<name>_x<scale>_...``."""
     cfg = default_cfg().mjcf if cfg is None else cfg
-    pieces = [_mesh_asset(spec, f"{name}_piece_{i:02d}", str(path), cfg.maxhullvert)
+    prefix = scaled_name(name, scale)
+    pieces = [_mesh_asset(spec, f"{prefix}_piece_{i:02d}", str(path), cfg.maxhullvert, scale)
               for i, path in enumerate(decompose(name, decompose_cfg).paths)]
-    visual = _mesh_asset(spec, f"{name}_visual", str(object_info(name).mesh_path), -1) if cfg.visual else None
+    visual = (_mesh_asset(spec, f"{prefix}_visual", str(object_info(name).mesh_path), -1, scale)
+              if cfg.visual else None)
     return pieces, visual
 
 
-def set_object_inertia(body: mujoco.MjsBody, name: str, mass_cfg: MassCfg | None = None) -> None:
-    """Give ``body`` object ``name``'s explicit mass, centre of mass and full inertia (:func:`mass_properties`)."""
-    props = mass_properties(name, mass_cfg)
+def set_object_inertia(body: mujoco.MjsBody, name: str, mass_cfg: MassCfg | None = None, scale: float = 1.0) -> None:
+    """Give ``body`` object ``name``'s explicit mass, centre of mass and full inertia (:func:`mass_properties`),
+    for the object sized by ``scale``."""
+    props = mass_properties(name, mass_cfg, scale=scale)
     body.explicitinertial = True
     body.mass = props.mass
     body.ipos = props.com.tolist()

@@ -59,13 +59,30 @@ def allocate_worlds(nworld: int, nvariant: int, weights: Sequence[float] | None 
 
 @dataclass
 class VariantScene:
-    """The base model (variant 0) plus per-variant values of :data:`VARIANT_FIELDS`."""
+    """The base model (variant 0) plus per-variant values of :data:`VARIANT_FIELDS`.
+
+    Variants are the objects at each of the scales, object-major: variant ``v`` is ``objects[v // len(scales)]``
+    sized by ``scales[v % len(scales)]``.
+    """
 
     mjm: mujoco.MjModel
     info: SceneInfo
     objects: tuple[str, ...]
     tables: dict[str, np.ndarray]  # field -> (nvariant, *field shape in MjModel)
     collision_slots: tuple[int, ...]  # geom ids of the object's collision slots
+    scales: tuple[float, ...] = (1.0,)
+
+    @property
+    def num_variants(self) -> int:
+        return len(self.objects) * len(self.scales)
+
+    def variant_object(self, variant: np.ndarray) -> np.ndarray:
+        """Index into ``objects`` of each variant index."""
+        return np.asarray(variant) // len(self.scales)
+
+    def variant_scale(self, variant: np.ndarray) -> np.ndarray:
+        """Object scale of each variant index."""
+        return np.asarray(self.scales, dtype=np.float64)[np.asarray(variant) % len(self.scales)]
 
     def world_fields(self, world_to_variant: np.ndarray) -> dict[str, np.ndarray]:
         """Per-world arrays ``(nworld, ...)`` for every variant field."""
@@ -84,23 +101,36 @@ class VariantScene:
         return m
 
 
+def check_scales(scales: Sequence[float]) -> tuple[float, ...]:
+    """``scales`` as a tuple, refused unless they are distinct positive numbers."""
+    out = tuple(float(s) for s in scales)
+    if not out or any(not s > 0 for s in out) or len(set(out)) != len(out):
+        raise ConfigError(f"object scales {list(scales)} must be distinct positive numbers, e.g. [0.9, 1.0, 1.1]")
+    return out
+
+
 def _set_variant(body: mujoco.MjsBody, slots: list[mujoco.MjsGeom], visual: mujoco.MjsGeom | None,
-                 pieces: list[str], vis_mesh: str | None, name: str) -> None:
+                 pieces: list[str], vis_mesh: str | None, name: str, scale: float) -> None:
     """Point the slots at ``name``'s meshes (spare slots repeat piece 0) and give the body its inertia."""
     for i, geom in enumerate(slots):
         geom.meshname = pieces[i] if i < len(pieces) else pieces[0]
     if visual is not None and vis_mesh is not None:
         visual.meshname = vis_mesh
-    set_object_inertia(body, name)
+    set_object_inertia(body, name, scale=scale)
 
 
-def build_variant_scene(hand: HandCfg, objects: Sequence[str], cfg: SceneCfg) -> VariantScene:
-    """Scene of ``hand`` whose object body can be any of ``objects`` (YCB names), chosen per world."""
+def build_variant_scene(hand: HandCfg, objects: Sequence[str], cfg: SceneCfg,
+                        scales: Sequence[float] = (1.0,)) -> VariantScene:
+    """Scene of ``hand`` whose object body can be any of ``objects`` (YCB names) at any of ``scales`` (uniform
+    sizes about the object frame origin, which is the object's base, so every size rests on the table), chosen
+    per world."""
     if "box" in objects:
-        raise ConfigError("objects: the primitive 'box' cannot be mixed with mesh objects; use YCB names")
+        raise ConfigError("objects: the primitive 'box' cannot be mixed with mesh objects or scaled; use YCB names")
     names = tuple(resolve_objects(list(objects)))
+    scales = check_scales(scales)
     spec, info = build_scene_spec(hand, names[0], cfg)
-    meshes = [object_mesh_assets(spec, n) for n in names]
+    variants = [(n, s) for n in names for s in scales]
+    meshes = [object_mesh_assets(spec, n, scale=s) for n, s in variants]
     body = spec.body(OBJECT_BODY)
     slots = [g for g in body.geoms if g.contype or g.conaffinity]
     visual = next((g for g in body.geoms if not (g.contype or g.conaffinity)), None)
@@ -113,13 +143,13 @@ def build_variant_scene(hand: HandCfg, objects: Sequence[str], cfg: SceneCfg) ->
         slots.append(geom)
 
     compiled = []
-    for (pieces, vis), name in zip(meshes, names):
-        _set_variant(body, slots, visual, pieces, vis, name)
+    for (pieces, vis), (name, scale) in zip(meshes, variants):
+        _set_variant(body, slots, visual, pieces, vis, name, scale)
         compiled.append(spec.compile())
-    _set_variant(body, slots, visual, *meshes[0], names[0])
+    _set_variant(body, slots, visual, *meshes[0], *variants[0])
     base = compiled[0]
     slot_ids = tuple(base.geom(g.name).id for g in slots)
     tables = {f: np.stack([getattr(m, f).copy() for m in compiled]) for f in VARIANT_FIELDS}
     for v, (pieces, _) in enumerate(meshes):
         tables["geom_dataid"][v, list(slot_ids[len(pieces):])] = -1
-    return VariantScene(mjm=base, info=info, objects=names, tables=tables, collision_slots=slot_ids)
+    return VariantScene(mjm=base, info=info, objects=names, tables=tables, collision_slots=slot_ids, scales=scales)
