@@ -105,3 +105,17 @@ def test_pointnet_is_invariant_to_point_order():
     assert not torch.allclose(net(x), net(x + 0.1))
     with pytest.raises(ValueError, match="expects"):
         net(x[:, :-1])
+
+
+def test_teachers_trained_in_different_envs_are_refused(distilled, tmp_path):
+    from crossdex.rl.train_student import _env_settings
+
+    root, _, _ = distilled
+    mug, ball = (newest_checkpoint(root / "teachers" / o, "model") for o in OBJECTS)
+    altered = load_checkpoint(ball)
+    altered["infos"]["env"]["scene_cfg"]["hand_damping"] = 0.5
+    torch.save(altered, tmp_path / "model_1.pt")
+    assert _env_settings({OBJECTS[0]: mug, OBJECTS[1]: ball})[1]["hand_damping"] == 0.1
+    with pytest.raises(ConfigError, match=r"054_softball .* was trained with scene.hand_damping = 0.5, the teacher "
+                                          r"of 025_mug with 0.1"):
+        _env_settings({OBJECTS[0]: mug, OBJECTS[1]: tmp_path / "model_1.pt"})

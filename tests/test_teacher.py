@@ -7,6 +7,7 @@ import json
 import pytest
 import torch
 
+from crossdex.errors import ConfigError
 from crossdex.rl.checkpoint import CheckpointError, join_parts, load_checkpoint, split_file
 from crossdex.rl.train_teacher import latest_checkpoint, main
 
@@ -63,6 +64,13 @@ def test_resume_restores_iteration_and_optimizer(trained):
     # Adam's step counter continued from the saved state instead of starting again.
     step = lambda ckpt: max(float(s["step"]) for s in ckpt["optimizer_state_dict"]["state"].values())  # noqa: E731
     assert step(final) > step(saved)
+
+
+def test_resume_with_other_env_settings_is_refused(trained):
+    root, _ = trained
+    other = [("fall_height=0.25" if a == "fall_height=0.15" else a) for a in ARGS]
+    with pytest.raises(ConfigError, match=r"trained with env.fall_height = 0.15, this run has 0.25"):
+        main([*other, "--iters", "9", "--run-dir", str(root / "run"), "--resume"])
 
 
 def test_corrupt_checkpoint_is_rejected_with_a_clear_error(tmp_path):

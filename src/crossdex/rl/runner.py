@@ -53,6 +53,15 @@ def saved_env_settings(saved: dict) -> tuple[dict, dict]:
     return dict(env_cfg), dict(saved.get("scene_cfg") or {})
 
 
+def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str, object, object] | None:
+    """The first ``(key, value in a, value in b)`` where two ``(env, scene)`` settings pairs differ (keys read
+    ``env.<name>`` / ``scene.<name>``), or None if they agree."""
+    flat_a, flat_b = ({f"{part}.{k}": v for part, d in zip(("env", "scene"), pair) for k, v in d.items()}
+                      for pair in (a, b))
+    key = next((k for k in sorted({*flat_a, *flat_b}) if flat_a.get(k) != flat_b.get(k)), None)
+    return None if key is None else (key, flat_a.get(key), flat_b.get(key))
+
+
 def would_exceed(elapsed_s: float, done: int, upcoming: int, limit_s: float) -> bool:
     """Whether ``upcoming`` more iterations, at the pace of the ``done`` so far, would end past ``limit_s``."""
     return elapsed_s + elapsed_s / done * upcoming > limit_s

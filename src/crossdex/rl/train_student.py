@@ -24,7 +24,7 @@ from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
-from crossdex.rl.runner import saved_env_settings
+from crossdex.rl.runner import saved_env_settings, settings_difference
 from crossdex.rl.train_teacher import evaluation_hands
 from crossdex.scene.config import load_scene_cfg
 
@@ -63,12 +63,11 @@ def _env_settings(checkpoints: dict[str, Path]) -> tuple[dict, dict]:
         if first is None:
             first = (obj, mine)
             continue
-        flat_a, flat_b = ({f"{part}.{k}": v for part, d in zip(("env", "scene"), s) for k, v in d.items()}
-                          for s in (first[1], mine))
-        key = next((k for k in sorted({*flat_a, *flat_b}) if flat_a.get(k) != flat_b.get(k)), None)
-        if key is not None:
-            raise ConfigError(f"teacher of {obj} ({path}) was trained with {key} = {flat_b.get(key)!r}, the teacher "
-                              f"of {first[0]} with {flat_a.get(key)!r}: distil teachers trained in the same env")
+        diff = settings_difference(first[1], mine)
+        if diff is not None:
+            key, theirs, ours = diff
+            raise ConfigError(f"teacher of {obj} ({path}) was trained with {key} = {ours!r}, the teacher "
+                              f"of {first[0]} with {theirs!r}: distil teachers trained in the same env")
     return first[1] if first else ({}, {})
 
 

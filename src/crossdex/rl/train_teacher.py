@@ -31,7 +31,7 @@ from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
 from crossdex.rl.recording import image_strip, rollout, write_mcap
-from crossdex.rl.runner import CrossDexRunner
+from crossdex.rl.runner import CrossDexRunner, env_infos, saved_env_settings, settings_difference
 from crossdex.scene.config import load_scene_cfg
 
 
@@ -134,6 +134,19 @@ def resume_checkpoint(run_dir: Path) -> Path:
     return ckpt
 
 
+def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv) -> None:
+    """Refuse to resume a run whose env or scene settings (``--env``/``--scene``, cfg/*.yaml) differ from those
+    the checkpoint was trained with; checkpoints from before these were saved are resumed unchecked."""
+    saved = infos.get("env") or {}
+    if "env_cfg" not in saved:
+        return
+    diff = settings_difference(saved_env_settings(saved), saved_env_settings(env_infos(env)))
+    if diff is not None:
+        key, before, now = diff
+        raise ConfigError(f"--resume: {ckpt} was trained with {key} = {before!r}, this run has {now!r}; pass the "
+                          f"same --env/--scene settings or use another --run-dir")
+
+
 def dump_rank_state(out_dir: Path, info: distributed.DistInfo, runner: CrossDexRunner, result: Path | None) -> Path:
     """This rank's final actor, critic and optimizer state, iteration and the files it wrote: ``out_dir/rank<r>.pt``."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -177,7 +190,8 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
     if args.resume:
         ckpt = resume_checkpoint(run_dir)
-        runner.load(str(ckpt), map_location=args.device)
+        infos = runner.load(str(ckpt), map_location=args.device) or {}
+        check_resumed_settings(ckpt, infos, env)
         if info.is_main:
             print(f"resumed from {ckpt} at iteration {runner.current_learning_iteration}")
     t_train = time.time()
