@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Pack what a run on a GPU machine without these packages or assets needs beside the working tree (git-ignored):
+#   .devassets/        robots, the objects OBJS, eigengrasps, built objects and retarget nets, the commit
+#   .devwheels/x1..xN  the wheels staged by ../shared/device/stage-wheels.sh (.devwheels/p*), unpacked into one
+#                      site folder, xz-compressed and cut into 32 MiB parts (4 parts instead of 6)
+# usage: bash tools/device/pack.sh [OBJS]     (default: the five ablation objects; build them first:
+#        tools/build_objects.py --objects ycb5, crossdex.retarget.cli --hand all)
+# On the machine: copy x1..xN to ~/stage, one call each, then in the last call (carrying .devassets as well):
+#   cat ~/stage/part.* | python3 -c "import sys,tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz')
+#     .extractall('$HOME/site', filter='fully_trusted')" && bash tools/device/run.sh teacher 025_mug 6 fresh train
+set -euo pipefail
+cd "$(git rev-parse --show-toplevel)"
+objs="${1:-006_mustard_bottle 025_mug 031_spoon 054_softball 065-j_cups}"
+assets="${CROSSDEX_ASSETS:-../shared/assets}" reference="${CROSSDEX_REFERENCE:-../shared/reference}"
+cache="${CROSSDEX_CACHE:-.cache}"
+for p in /.devassets/ /.devwheels/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done
+
+rm -rf .devassets && mkdir -p .devassets/assets/objects/ycb .devassets/cache/objects .devassets/cache/retarget
+cp -r "$assets/robots" "$assets/README.md" "$assets/robots_manifest.json" .devassets/assets/
+cp "$assets/objects/ycb/objects.json" .devassets/assets/objects/ycb/
+cp -r "$reference" .devassets/reference
+for o in $objs; do
+  cp -r "$assets/objects/ycb/$o" .devassets/assets/objects/ycb/
+  cp -r "$cache/objects/$o" .devassets/cache/objects/
+done
+for net in "$cache"/retarget/*/net-*.pt; do
+  hand=$(basename "$(dirname "$net")"); mkdir -p ".devassets/cache/retarget/$hand"
+  cp "$net" "${net%.pt}.json" ".devassets/cache/retarget/$hand/"
+done
+git rev-parse HEAD > .devassets/commit
+echo ".devassets: $(du -sh .devassets | cut -f1) ($(ls .devassets/cache/retarget | wc -l) retarget nets)"
+
+ls .devwheels/p*/part.* > /dev/null || { echo "no .devwheels/p*: run bash ../shared/device/stage-wheels.sh" >&2; exit 1; }
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
+mkdir "$work/whl" "$work/site"
+cat .devwheels/p*/part.* | tar -x -C "$work/whl"
+for w in "$work"/whl/*.whl; do python3 -m zipfile -e "$w" "$work/site"; done  # a wheel install is an unzip
+rm -rf "$work/site/warp/examples" "$work/site/warp/tests"
+rm -rf .devwheels/x* && mkdir -p "$work/parts"
+tar -C "$work/site" -cf - . | xz -6 -T0 | split -b 32M -d -a 2 - "$work/parts/part."
+n=0
+for p in "$work"/parts/part.*; do n=$((n+1)); mkdir -p ".devwheels/x$n"; mv "$p" ".devwheels/x$n/"; done
+echo ".devwheels/x1..x$n: $(du -shc .devwheels/x* | tail -1 | cut -f1)"
