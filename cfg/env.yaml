@@ -29,3 +29,4 @@ max_joint_velocity: 100.0                # |qvel| above this marks a world as ex
 reward:
   distance_clip: 0.5                     # tip and palm distances capped here in r_dis (official CrossDex code)
   object_point: com                      # distances and H from the object's centre of mass ("base": frame origin)
+  fall_penalty: 0.0                      # subtracted when the object falls off the table (paper: none; docs/training.md)

@@ -139,6 +139,20 @@ def test_falling_object_terminates():
     assert done[firsts].all() and not extras["time_outs"][firsts].any()
 
 
+def test_fall_penalty_is_charged_on_the_falling_step_only():
+    rewards = []
+    for penalty in (0.0, 7.0):
+        env = make_env(reward={"fall_penalty": penalty}, seed=5)
+        for g in env.groups:
+            g.qpos[0, g.obj_qadr + 2] = 0.05  # the first world of every hand: off the table
+            g.sim.kinematics()
+        _, rew, done, _ = env.step(torch.zeros(NUM_ENVS, env.num_actions))
+        rewards.append((rew, done))
+    (r0, d0), (r7, d7) = rewards
+    assert torch.equal(d0, d7)
+    torch.testing.assert_close(r0 - r7, 7.0 * d0.float())
+
+
 def test_mount_randomization_moves_the_palm_by_the_sampled_offset():
     env = make_env(mount_noise_std=0.02, reset_arm_noise=0.0)
     g = env.groups[1]

@@ -34,7 +34,7 @@ from crossdex.envs.actions import EigengraspActions, load_retargeter, scale_to_l
 from crossdex.envs.config import GraspEnvCfg
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
-from crossdex.envs.rewards import lifted, reward_terms
+from crossdex.envs.rewards import fall_term, lifted, reward_terms
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.utils.math import quat_apply, quat_conj, quat_mul
@@ -99,7 +99,8 @@ class GraspEnv(VecEnv):
         self.object_xy0 = torch.zeros(n, 2, device=dev)
         self.mount_offset = torch.zeros(n, 3, device=dev)
         self.mass_scale = torch.ones(n, device=dev)  # the object's sampled mass factor (mass_range)
-        self.episode_sums = {k: torch.zeros(n, device=dev) for k in ("r_dis", "r_height", "r_xy", "r_success")}
+        self.episode_sums = {k: torch.zeros(n, device=dev) for k in ("r_dis", "r_height", "r_xy", "r_success",
+                                                                      "r_fall")}
         self.point_ids = torch.zeros(n, cfg.num_points, dtype=torch.long, device=dev)
         self.common_step = 0
         self.reset(torch.arange(n, device=dev))
@@ -219,8 +220,9 @@ class GraspEnv(VecEnv):
             self.lift_count.copy_(torch.where(lift, self.lift_count + 1, torch.zeros_like(self.lift_count)))
             success = self.lift_count >= self.success_steps
             terms = reward_terms(s["tip_dist"], s["palm_dist"], height, xy_dist, success, self.cfg.reward)
-            reward = sum(terms.values())
             fell = height < self.cfg.fall_height
+            terms["r_fall"] = fall_term(fell, self.cfg.reward)
+            reward = sum(terms.values())
             time_out = self.episode_length_buf >= self.max_episode_length
             exploded = self._exploded()
             reward = torch.where(exploded, torch.zeros_like(reward), torch.nan_to_num(reward))

@@ -30,6 +30,10 @@ class RewardCfg:
     palm_weight: float = 1.0
     xy_weight: float = 0.3
     success_bonus: float = 200.0
+    # Subtracted on the step the object falls off the table (r_fall; not in the paper, which has 0). Falling ends
+    # the episode with no future reward, so while the per-step reward is negative a policy gains by sweeping the
+    # object off the table: see docs/training.md.
+    fall_penalty: float = 0.0
 
     def __post_init__(self) -> None:
         if self.object_point not in OBJECT_POINTS:
@@ -66,3 +70,8 @@ def reward_terms(tip_dist: torch.Tensor, palm_dist: torch.Tensor, height: torch.
     r_xy = -cfg.xy_weight * xy_dist
     r_success = cfg.success_bonus * success.to(tip_dist.dtype)
     return {"r_dis": r_dis, "r_height": r_height, "r_xy": r_xy, "r_success": r_success}
+
+
+def fall_term(fell: torch.Tensor, cfg: RewardCfg) -> torch.Tensor:
+    """``r_fall``: minus ``cfg.fall_penalty`` where the object fell off the table this step."""
+    return -cfg.fall_penalty * fell.float()
