@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 import torch
@@ -66,11 +67,19 @@ def test_resume_restores_iteration_and_optimizer(trained):
     assert step(final) > step(saved)
 
 
-def test_resume_with_other_env_settings_is_refused(trained):
+def test_resume_with_other_env_settings_is_refused(trained, tmp_path):
     root, _ = trained
     other = [("fall_height=0.25" if a == "fall_height=0.15" else a) for a in ARGS]
     with pytest.raises(ConfigError, match=r"trained with env.fall_height = 0.15, this run has 0.25"):
         main([*other, "--iters", "9", "--run-dir", str(root / "run"), "--resume"])
+    # Deliberately (--resume-with-new-settings) it continues, and the new checkpoint has the new settings.
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(latest_checkpoint(root / "run"), run)
+    done = main([*other, "--iters", str(load_checkpoint(latest_checkpoint(run))["iter"] + 2), "--run-dir", str(run),
+                 "--resume", "--resume-with-new-settings", "--no-record", "--results-dir", str(tmp_path)])
+    assert load_checkpoint(latest_checkpoint(run))["infos"]["env"]["env_cfg"]["fall_height"] == 0.25
+    assert done["metrics"]["iterations"] == load_checkpoint(latest_checkpoint(run))["iter"] + 1
 
 
 def test_corrupt_checkpoint_is_rejected_with_a_clear_error(tmp_path):

@@ -55,9 +55,14 @@ def saved_env_settings(saved: dict) -> tuple[dict, dict]:
 
 def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str, object, object] | None:
     """The first ``(key, value in a, value in b)`` where two ``(env, scene)`` settings pairs differ (keys read
-    ``env.<name>`` / ``scene.<name>``), or None if they agree."""
-    flat_a, flat_b = ({f"{part}.{k}": v for part, d in zip(("env", "scene"), pair) for k, v in d.items()}
-                      for pair in (a, b))
+    ``env.<name>``, ``env.reward.<name>``, ``scene.<name>``), or None if they agree."""
+    def flatten(prefix: str, d: dict) -> dict:
+        out = {}
+        for k, v in d.items():
+            out.update(flatten(f"{prefix}{k}.", v) if isinstance(v, dict) else {f"{prefix}{k}": v})
+        return out
+
+    flat_a, flat_b = ({**flatten("env.", env), **flatten("scene.", scene)} for env, scene in (a, b))
     key = next((k for k in sorted({*flat_a, *flat_b}) if flat_a.get(k) != flat_b.get(k)), None)
     return None if key is None else (key, flat_a.get(key), flat_b.get(key))
 

@@ -53,6 +53,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--time-limit", type=float, default=None,
                    help="minutes of training at most (checked between checkpoint chunks); evaluation comes after")
     p.add_argument("--save-interval", type=int, default=None)
+    p.add_argument("--resume-with-new-settings", action="store_true",
+                   help="resume although --env/--scene settings differ from the checkpoint's (e.g. a reward change)")
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand in the final evaluation")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default: <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
@@ -134,17 +136,22 @@ def resume_checkpoint(run_dir: Path) -> Path:
     return ckpt
 
 
-def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv) -> None:
+def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv, allow_change: bool = False) -> None:
     """Refuse to resume a run whose env or scene settings (``--env``/``--scene``, cfg/*.yaml) differ from those
-    the checkpoint was trained with; checkpoints from before these were saved are resumed unchecked."""
+    the checkpoint was trained with, unless ``allow_change`` (then say so); checkpoints from before these were
+    saved are resumed unchecked."""
     saved = infos.get("env") or {}
     if "env_cfg" not in saved:
         return
     diff = settings_difference(saved_env_settings(saved), saved_env_settings(env_infos(env)))
-    if diff is not None:
-        key, before, now = diff
-        raise ConfigError(f"--resume: {ckpt} was trained with {key} = {before!r}, this run has {now!r}; pass the "
-                          f"same --env/--scene settings or use another --run-dir")
+    if diff is None:
+        return
+    key, before, now = diff
+    if allow_change:
+        print(f"--resume-with-new-settings: {ckpt} was trained with {key} = {before!r}, continuing with {now!r}")
+        return
+    raise ConfigError(f"--resume: {ckpt} was trained with {key} = {before!r}, this run has {now!r}; pass the "
+                      f"same --env/--scene settings, --resume-with-new-settings, or use another --run-dir")
 
 
 def dump_rank_state(out_dir: Path, info: distributed.DistInfo, runner: CrossDexRunner, result: Path | None) -> Path:
@@ -191,7 +198,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     if args.resume:
         ckpt = resume_checkpoint(run_dir)
         infos = runner.load(str(ckpt), map_location=args.device) or {}
-        check_resumed_settings(ckpt, infos, env)
+        check_resumed_settings(ckpt, infos, env, allow_change=args.resume_with_new_settings)
         if info.is_main:
             print(f"resumed from {ckpt} at iteration {runner.current_learning_iteration}")
     t_train = time.time()
