@@ -140,3 +140,14 @@ def test_learn_until_chunks_and_stops_before_the_time_limit(monkeypatch):
     fake = _FakeRunner(clock, start=10)
     assert runner_mod.CrossDexRunner.learn_until(fake, 100, time_limit_s=7, chunk=3) == 6
     assert [c[0] for c in fake.calls] == [10, 13] and fake.current_learning_iteration == 15
+
+
+def test_settings_difference_names_the_first_nested_key_both_sides_have():
+    from crossdex.rl.runner import settings_difference
+
+    saved = ({"fall_height": 0.2, "reward": {"tip_near": 0.12}}, {"substeps": 4})
+    assert settings_difference(saved, saved) is None
+    newer = ({"fall_height": 0.2, "reward": {"tip_near": 0.12, "added_later": 1.0}}, {"substeps": 4})
+    assert settings_difference(saved, newer) is None  # a setting the checkpoint predates is no difference
+    other = ({"fall_height": 0.2, "reward": {"tip_near": 0.1}}, {"substeps": 2})
+    assert settings_difference(saved, other) == ("env.reward.tip_near", 0.12, 0.1)

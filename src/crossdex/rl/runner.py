@@ -55,7 +55,8 @@ def saved_env_settings(saved: dict) -> tuple[dict, dict]:
 
 def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str, object, object] | None:
     """The first ``(key, value in a, value in b)`` where two ``(env, scene)`` settings pairs differ (keys read
-    ``env.<name>``, ``env.reward.<name>``, ``scene.<name>``), or None if they agree."""
+    ``env.<name>``, ``env.reward.<name>``, ``scene.<name>``), or None if they agree. Only keys both have are
+    compared: a setting added to the code after a checkpoint was written is not a difference."""
     def flatten(prefix: str, d: dict) -> dict:
         out = {}
         for k, v in d.items():
@@ -63,7 +64,7 @@ def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str
         return out
 
     flat_a, flat_b = ({**flatten("env.", env), **flatten("scene.", scene)} for env, scene in (a, b))
-    key = next((k for k in sorted({*flat_a, *flat_b}) if flat_a.get(k) != flat_b.get(k)), None)
+    key = next((k for k in sorted(flat_a.keys() & flat_b.keys()) if flat_a[k] != flat_b[k]), None)
     return None if key is None else (key, flat_a.get(key), flat_b.get(key))
 
 
