@@ -167,7 +167,8 @@ class GraspEnv(VecEnv):
                 self.point_ids.copy_(torch.randint(0, self.points.shape[1], self.point_ids.shape,
                                                    device=self.device, generator=self.gen))
             local = self.points[self.object_index[:, None], self.point_ids]  # (N, P, 3) object frame, scale 1
-            local = local * self.object_scale[:, None, None]
+            if self.cfg.object_scales is not None:
+                local = local * self.object_scale[:, None, None]
             quat = s["object_quat"][:, None].expand(-1, local.shape[1], 4)
             world = quat_apply(quat, local) + s["object_pos"][:, None]
             cloud = self._to_base(world).flatten(1)

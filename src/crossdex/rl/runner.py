@@ -49,7 +49,7 @@ def saved_env_settings(saved: dict) -> tuple[dict, dict]:
     action space and observation flags, with the scene at its defaults."""
     env_cfg = saved.get("env_cfg")
     if env_cfg is None:
-        env_cfg = {k: v for k, v in saved.items() if k not in ("objects", "hands", "scene_cfg")}
+        env_cfg = {k: v for k, v in saved.items() if k not in ("objects", "hands")}
     return dict(env_cfg), dict(saved.get("scene_cfg") or {})
 
 
@@ -65,7 +65,7 @@ def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str
 
     flat_a, flat_b = ({**flatten("env.", env), **flatten("scene.", scene)} for env, scene in (a, b))
     key = next((k for k in sorted(flat_a.keys() & flat_b.keys()) if flat_a[k] != flat_b[k]), None)
-    return None if key is None else (key, flat_a.get(key), flat_b.get(key))
+    return None if key is None else (key, flat_a[key], flat_b[key])
 
 
 def would_exceed(elapsed_s: float, done: int, upcoming: int, limit_s: float) -> bool:
