@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # GPU-machine driver: run on the machine from the tree root after tools/device/pack.sh and the staging calls.
-# usage: [HARD=seconds] bash tools/device/run.sh teacher OBJ MINUTES [fresh|resume] [EVAL_HANDS] [train_teacher args]
+# usage: [HARD=s] [ENVS=n] [TAG=name] bash tools/device/run.sh teacher OBJ MINUTES [fresh|resume] [EVAL_HANDS] [args]
 #        bash tools/device/run.sh bench [bench_env args...]
-# teacher: 8192 envs for MINUTES of training (HARD caps the whole process, evaluation included); results into
-# $OUT/results, the newest checkpoint split into 15 MB parts in $OUT/ckpt, events and log in $OUT/bundle.tgz.
+# teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
+# ~/runs/OBJ[-TAG]; results, events and log in $OUT/run-OBJ[-TAG].tgz, the newest checkpoint split into 15 MB parts
+# in $OUT/ckpt[-TAG]. Two runs with different TAGs can share the GPU (an A/B): each gets its own warp kernel cache.
 set -uo pipefail
 export PYTHONPATH=$HOME/site:$PWD/src
 D=$PWD/.devassets
@@ -16,18 +17,21 @@ if [ "$mode" = bench ]; then
   exit 0
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#
-RUN=$HOME/runs/$OBJ; mkdir -p $RUN $OUT/results
+NAME=$OBJ${TAG:+-$TAG}; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR
+export WARP_CACHE_PATH=$HOME/warpcache${TAG:+-$TAG}
 flags=(); [ "$RES" = resume ] && flags+=(--resume)
 start=$(date +%s)
-timeout ${HARD:-520} python3 -m crossdex.rl.train_teacher --object $OBJ --envs 8192 --iters 100000 --time-limit $MIN --save-interval 50 \
-  --run-dir $RUN --results-dir $OUT/results --eval-hands $EH "${flags[@]}" "$@" > $HOME/train-$OBJ-$start.log 2>&1
+timeout ${HARD:-520} python3 -m crossdex.rl.train_teacher --object $OBJ --envs ${ENVS:-8192} --iters 100000 --time-limit $MIN --save-interval 50 \
+  --run-dir $RUN --results-dir $RES_DIR --eval-hands $EH "${flags[@]}" "$@" > $HOME/train-$NAME-$start.log 2>&1
 rc=$?
-echo "train rc=$rc wall=$(( $(date +%s) - start )) s"
-grep -E "Learning iteration|Success/|Episode_Reward/r_height|Mean reward|Total timesteps|Iteration time|Computation" $HOME/train-$OBJ-$start.log | tail -40
-grep -E "Error|error|Traceback|success:|result:|resumed" $HOME/train-$OBJ-$start.log | tail -20
+LOG=$HOME/train-$NAME-$start.log
+echo "[$NAME] train rc=$rc wall=$(( $(date +%s) - start )) s"
+grep -E "Learning iteration|Success/|Episode_Reward/r_(height|fall)|Mean reward|Total timesteps|Computation" $LOG | tail -${LINES_SHOWN:-24} | sed "s/^/[$NAME] /"
+grep -E "Error|Traceback|^success:|^result:|resumed" $LOG | tail -12 | sed "s/^/[$NAME] /"
 CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
 if [ -n "$CK" ]; then
-  python3 -c "import sys; from crossdex.rl.checkpoint import split_file; print(split_file(sys.argv[1], sys.argv[2]))" $CK $OUT/ckpt
+  python3 -c "import sys; from crossdex.rl.checkpoint import split_file; print(split_file(sys.argv[1], sys.argv[2]))" \
+    $CK $OUT/ckpt${TAG:+-$TAG}
 fi
-tar czf $OUT/bundle.tgz -C $HOME --exclude='*.pt' runs/$OBJ $(cd $HOME && ls train-$OBJ-*.log)
-ls -la $OUT $OUT/*
+tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(cd $HOME && ls train-$NAME-*.log)
+ls -la $OUT/run-$NAME.tgz $OUT/ckpt${TAG:+-$TAG}
