@@ -143,7 +143,7 @@ def test_learn_until_chunks_and_stops_before_the_time_limit(monkeypatch):
 
 
 def test_settings_difference_names_the_first_nested_key_both_sides_have():
-    from crossdex.rl.runner import settings_difference
+    from crossdex.rl.env_settings import settings_difference
 
     saved = ({"fall_height": 0.2, "reward": {"tip_near": 0.12}}, {"substeps": 4})
     assert settings_difference(saved, saved) is None

@@ -21,7 +21,8 @@ from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
 from crossdex.rl.checkpoint import atomic_save, load_checkpoint
 from crossdex.rl.experts import ExpertSet
-from crossdex.rl.runner import env_infos, would_exceed
+from crossdex.rl.env_settings import env_infos
+from crossdex.rl.runner import would_exceed
 from crossdex.rl.student import StudentCfg, StudentPolicy, build_student
 
 

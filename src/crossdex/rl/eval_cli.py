@@ -13,7 +13,7 @@ from pathlib import Path
 
 import torch
 
-from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs import GraspEnv
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_objects
@@ -22,8 +22,8 @@ from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import evaluate_by_object
-from crossdex.rl.runner import CrossDexRunner, saved_env_settings
-from crossdex.scene.config import load_scene_cfg
+from crossdex.rl.env_settings import env_from_settings, saved_env_settings
+from crossdex.rl.runner import CrossDexRunner
 
 
 def policy_from_checkpoint(ckpt: dict, env: GraspEnv, device: str):
@@ -57,14 +57,13 @@ def main(argv: list[str] | None = None) -> dict:
         objects = list(saved["objects"])
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
-    env_keys, scene_keys = saved_env_settings(saved)  # the physics and reward the policy was trained in
+    env_keys, scene_keys = settings = saved_env_settings(saved)  # the physics and reward it was trained in
     per_object, skipped = {o: {} for o in objects}, {}
     for hand in resolve_hands(args.hands):
         try:
-            env = GraspEnv(load_env_cfg(num_envs=max(args.envs_per_hand, len(objects)), hands=[hand], objects=objects,
-                                        device=args.device, seed=args.seed, success_steps=30, student_obs=is_student,
-                                        allow_standin_retarget=args.allow_standin_retarget, **env_keys),
-                         scene=load_scene_cfg(**scene_keys))
+            env = env_from_settings(settings, num_envs=max(args.envs_per_hand, len(objects)), hands=[hand],
+                                    objects=objects, device=args.device, seed=args.seed, success_steps=30,
+                                    student_obs=is_student, allow_standin_retarget=args.allow_standin_retarget)
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"{hand}: skipped ({exc})")

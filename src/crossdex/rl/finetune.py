@@ -32,9 +32,9 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
-from crossdex.rl.runner import CrossDexRunner, saved_env_settings
+from crossdex.rl.env_settings import env_from_settings, saved_env_settings
+from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.train_teacher import latest_checkpoint
-from crossdex.scene.config import load_scene_cfg
 
 NO_PRETRAIN = "no_pretrain"
 ALGORITHM = "crossdex.rl.kl_ppo:KLRegularizedPPO"
@@ -219,9 +219,9 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
 
 
 def make_env(args: argparse.Namespace, p: Plan, num_envs: int, **overrides: Any) -> GraspEnv:
-    return GraspEnv(load_env_cfg(num_envs=num_envs, hands=[args.hand], objects=p.objects, device=args.device,
-                                 seed=args.seed, allow_standin_retarget=args.allow_standin_retarget, **p.settings,
-                                 **overrides), scene=load_scene_cfg(**p.scene_settings))
+    return env_from_settings((p.settings, p.scene_settings), num_envs=num_envs, hands=[args.hand], objects=p.objects,
+                             device=args.device, seed=args.seed, allow_standin_retarget=args.allow_standin_retarget,
+                             **overrides)
 
 
 def main(argv: list[str] | None = None) -> dict:

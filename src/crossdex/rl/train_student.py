@@ -14,7 +14,7 @@ from pathlib import Path
 
 import torch
 
-from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs import GraspEnv
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_objects
@@ -24,9 +24,8 @@ from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
-from crossdex.rl.runner import saved_env_settings, settings_difference
+from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
 from crossdex.rl.train_teacher import evaluation_hands
-from crossdex.scene.config import load_scene_cfg
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -73,11 +72,9 @@ def _env_settings(checkpoints: dict[str, Path]) -> tuple[dict, dict]:
 
 def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num_envs: int,
              settings: tuple[dict, dict], success_steps: int = 60) -> GraspEnv:
-    env_settings, scene_settings = settings
-    return GraspEnv(load_env_cfg(num_envs=num_envs, hands=hands, objects=objects, device=args.device,
-                                 seed=args.seed, student_obs=True, success_steps=success_steps,
-                                 allow_standin_retarget=args.allow_standin_retarget, **env_settings),
-                    scene=load_scene_cfg(**scene_settings))
+    return env_from_settings(settings, num_envs=num_envs, hands=hands, objects=objects, device=args.device,
+                             seed=args.seed, student_obs=True, success_steps=success_steps,
+                             allow_standin_retarget=args.allow_standin_retarget)
 
 
 def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: list[str], objects: list[str],

@@ -31,7 +31,8 @@ from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
 from crossdex.rl.recording import image_strip, rollout, write_mcap
-from crossdex.rl.runner import CrossDexRunner, env_infos, saved_env_settings, settings_difference
+from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
+from crossdex.rl.runner import CrossDexRunner
 from crossdex.scene.config import load_scene_cfg
 
 

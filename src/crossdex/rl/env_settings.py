@@ -1,0 +1,69 @@
+"""What a checkpoint remembers of the env it was trained in, and how a later run rebuilds that env."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.scene.config import load_scene_cfg
+
+
+# Env settings that belong to one run, not to the trained policy: an evaluation chooses its own.
+RUN_ENV_KEYS = ("num_envs", "hands", "objects", "device", "seed", "success_steps", "allow_standin_retarget",
+                "student_obs")
+
+
+def plain_settings(cfg: Any) -> dict:
+    """A settings dataclass as nested dicts, lists and scalars (what ``torch.load(weights_only=True)`` reads)."""
+    def plain(value: Any) -> Any:
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [plain(v) for v in value]
+        return value
+    return plain(dataclasses.asdict(cfg))
+
+
+def env_infos(env) -> dict:
+    """What a checkpoint must remember to rebuild its env: object, hands, action space (plain types only), plus
+    every other env and scene setting it was trained with (``env_cfg``, ``scene_cfg``: ``--env``/``--scene``
+    overrides included), so evaluations and DAgger experts run in the same physics and reward."""
+    cfg = env.cfg
+    env_cfg = {k: v for k, v in plain_settings(cfg).items() if k not in RUN_ENV_KEYS}
+    return {"objects": list(cfg.objects), "hands": list(cfg.hands), "action_mode": cfg.action_mode,
+            "num_eigengrasps": cfg.num_eigengrasps, "retarget_objective": cfg.retarget_objective,
+            "obs_hand_dof": cfg.obs_hand_dof, "obs_embodiment_label": cfg.obs_embodiment_label,
+            "obs_mount_offset": cfg.obs_mount_offset, "env_cfg": env_cfg, "scene_cfg": plain_settings(env.scene)}
+
+
+def saved_env_settings(saved: dict) -> tuple[dict, dict]:
+    """``(env settings, scene settings)`` to rebuild the env of a checkpoint's ``infos.env`` for a new run (other
+    hands, objects, envs): everything it was trained with where the checkpoint has it, else (older checkpoints) its
+    action space and observation flags, with the scene at its defaults."""
+    env_cfg = saved.get("env_cfg")
+    if env_cfg is None:
+        env_cfg = {k: v for k, v in saved.items() if k not in ("objects", "hands")}
+    return dict(env_cfg), dict(saved.get("scene_cfg") or {})
+
+
+def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str, object, object] | None:
+    """The first ``(key, value in a, value in b)`` where two ``(env, scene)`` settings pairs differ (keys read
+    ``env.<name>``, ``env.reward.<name>``, ``scene.<name>``), or None if they agree. Only keys both have are
+    compared: a setting added to the code after a checkpoint was written is not a difference."""
+    def flatten(prefix: str, d: dict) -> dict:
+        out = {}
+        for k, v in d.items():
+            out.update(flatten(f"{prefix}{k}.", v) if isinstance(v, dict) else {f"{prefix}{k}": v})
+        return out
+
+    flat_a, flat_b = ({**flatten("env.", env), **flatten("scene.", scene)} for env, scene in (a, b))
+    key = next((k for k in sorted(flat_a.keys() & flat_b.keys()) if flat_a[k] != flat_b[k]), None)
+    return None if key is None else (key, flat_a[key], flat_b[key])
+
+
+def env_from_settings(settings: tuple[dict, dict], **run_keys: Any) -> GraspEnv:
+    """The env of saved ``(env settings, scene settings)`` (``saved_env_settings``) for a new run: ``run_keys`` are
+    this run's own settings (``num_envs``, ``hands``, ``objects``, ``device``, ...) and win over saved ones."""
+    env_settings, scene_settings = settings
+    return GraspEnv(load_env_cfg(**{**env_settings, **run_keys}), scene=load_scene_cfg(**scene_settings))
