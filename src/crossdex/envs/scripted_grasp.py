@@ -1,0 +1,103 @@
+"""A scripted top-down power grasp through the env's own action path: can a hand lift an object at all?
+
+The arm follows inverse-kinematics waypoints (palm facing down over the object's centre of mass: approach, grasp
+height, lift height; the palm set back along the finger axis so the object sits under the fingers' base); the hand
+goes from GRAB's first eigengrasp at its minimum (open) to its maximum (power grasp) through the hand's retarget
+network. Each env of a hand tries one set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any
+object, to check that a task is physically possible for a hand before training on it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import torch
+
+from crossdex.envs.actions import unscale_from_limits
+from crossdex.envs.grasp_env import GraspEnv
+from crossdex.scene.ik import reach
+
+
+@dataclass(frozen=True)
+class GraspScript:
+    """Palm heights over the object's centre of mass and the phases between them."""
+
+    above_com: tuple[float, float, float] = (0.13, 0.05, 0.2)  # approach, grasp, lift (m)
+    # (from waypoint, to waypoint, hand "open"/"closed", control steps); the arm moves over the first half, then holds
+    plan: tuple[tuple[int, int, str, int], ...] = ((0, 0, "open", 120), (0, 1, "open", 60), (1, 1, "closed", 60),
+                                                   (1, 2, "closed", 120))
+
+    @property
+    def steps(self) -> int:
+        return sum(p[3] for p in self.plan)
+
+
+def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> list[torch.Tensor]:
+    """Arm joint positions of hand group ``group`` for each height of ``script.above_com``."""
+    g = env.groups[group]
+    m, d = g.mjm, mujoco.MjData(g.mjm)
+    mujoco.mj_forward(m, d)
+    com = d.xipos[g.obj_body].copy()
+    normal, down = np.asarray(g.hand.retarget.palm_normal), np.array([0.0, 0.0, -1.0])
+    out = []
+    for height in script.above_com:
+        target = com + [0.0, 0.0, height]
+        reach(m, d, g.info.palm_site, target, axis=normal, axis_target=down)
+        finger_axis = d.site_xmat[g.palm_site].reshape(3, 3) @ np.asarray(g.hand.retarget.finger_axis)
+        reach(m, d, g.info.palm_site, target - set_back * finger_axis, axis=normal, axis_target=down)
+        out.append(torch.tensor(d.qpos[g.arm_qadr.numpy()], dtype=torch.float32))
+    return out
+
+
+def power_grasp_actions(env: GraspEnv) -> dict[str, torch.Tensor]:
+    """Normalised eigengrasp actions of the open and the closed hand (first eigengrasp at its min / max)."""
+    basis = env.eigen.basis
+    out = {}
+    for name, value in (("open", basis.min_values[0]), ("closed", basis.max_values[0])):
+        w = torch.zeros(basis.k)
+        w[0] = value
+        out[name] = (2 * (w - basis.min_values) / (basis.max_values - basis.min_values) - 1).clamp(-1, 1)
+    return out
+
+
+def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript()
+                       ) -> dict[str, dict[str, list[float]]]:
+    """Run ``script`` with env ``j`` of every hand using ``set_backs[j]`` (the env needs ``len(set_backs)`` envs per
+    hand, no reset noise and episodes longer than the script). Returns per hand, one entry per set-back: the object's
+    final and highest centre-of-mass height (m; the highest before the episode ended), the control step at which the
+    episode ended (-1: it did not) and whether it ended in success."""
+    per_hand = env.num_envs // len(env.groups)
+    if per_hand != len(set_backs):
+        raise ValueError(f"{per_hand} envs per hand for {len(set_backs)} set-backs: give one env per set-back")
+    hand_action = power_grasp_actions(env)
+    waypoints = [[arm_waypoints(env, i, s, script) for s in set_backs] for i in range(len(env.groups))]
+    highest = torch.full((env.num_envs,), -np.inf)
+    ended = torch.full((env.num_envs,), -1, dtype=torch.long)
+    succeeded = torch.zeros(env.num_envs, dtype=torch.bool)
+    step = 0
+    for src, dst, hand, steps in script.plan:
+        for t in range(steps):
+            a = min(1.0, 2.0 * (t + 1) / steps)
+            actions = torch.zeros(env.num_envs, env.num_actions)
+            for i, g in enumerate(env.groups):
+                for j, w in enumerate(waypoints[i]):
+                    q = (1 - a) * w[src] + a * w[dst]
+                    actions[env.slices[i].start + j, :6] = unscale_from_limits(q, g.arm_lo, g.arm_hi)
+                actions[env.slices[i], 6:] = hand_action[hand]
+            com_before = torch.cat([g.xipos[:, g.obj_body, 2] for g in env.groups]).cpu()
+            _, _, done, extras = env.step(actions)
+            com = torch.cat([g.xipos[:, g.obj_body, 2] for g in env.groups]).cpu()
+            first_end = (ended < 0) & done.cpu()
+            succeeded |= first_end & extras["success"].cpu()
+            highest = torch.where(ended < 0, torch.maximum(highest, torch.where(first_end, com_before, com)), highest)
+            ended = torch.where(first_end, torch.full_like(ended, step), ended)
+            step += 1
+    out = {}
+    for i, h in enumerate(env.hands):
+        s = env.slices[i]
+        final = [round(float(g), 4) for g in env.groups[i].xipos[:, env.groups[i].obj_body, 2].cpu()]
+        out[h.name] = {"final_com_z": final, "highest_com_z": [round(float(z), 4) for z in highest[s]],
+                       "ended_at_step": [int(e) for e in ended[s]], "succeeded": [bool(v) for v in succeeded[s]]}
+    return out

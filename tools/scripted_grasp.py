@@ -1,0 +1,67 @@
+"""Can each hand lift this object at all? A scripted top-down power grasp, lifted into the success band.
+
+Runs ``crossdex.envs.scripted_grasp`` (IK waypoints for the arm, GRAB's first eigengrasp from open to closed through
+the hand's trained retarget network) in the training env, one env per set-back, and lifts the palm so that a held
+object's centre of mass would reach the success height. Writes ``docs/results/scripted_grasp-<object>-<date>.json``
+(per hand and set-back: highest and final centre-of-mass height, success, the step an episode ended). A hand that
+cannot lift the object this way may still learn another grasp; one that can shows the task is physically possible
+with the scene's drives, friction and force limits.
+
+    python tools/scripted_grasp.py --object 025_mug --hands shadow,allegro,svh,ability
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
+from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp
+from crossdex.hands import resolve_hands
+from crossdex.results import write_result
+
+GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--object", default="025_mug")
+    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="comma-separated, or 'all'")
+    p.add_argument("--set-backs", default="0.02,0.04,0.06", help="palm behind the centre along the finger axis (m)")
+    p.add_argument("--hold-steps", type=int, default=200,
+                   help="control steps of the lift phase: the arm rises over the first half, then holds")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
+    p.add_argument("--results-dir", type=Path, default=None, help="default docs/results")
+    args = p.parse_args(argv)
+    t0 = time.time()
+    hands = resolve_hands(args.hands)
+    set_backs = tuple(float(s) for s in args.set_backs.split(","))
+    env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
+                                device=args.device, reset_arm_noise=0.0, reset_object_xy_noise=0.0,
+                                mount_noise_std=0.0, episode_length=1000,
+                                allow_standin_retarget=args.allow_standin_retarget))
+    com0 = float(env.groups[0].xipos[0, env.groups[0].obj_body, 2])
+    goal = env.cfg.reward.goal_height  # H, the COM's height above its rest height on the table, plus the table top
+    lift = GRASP_HEIGHT + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
+    plan = GraspScript().plan[:-1] + ((1, 2, "closed", args.hold_steps),)
+    script = GraspScript(above_com=(0.13, GRASP_HEIGHT, lift), plan=plan)
+    print(f"{env}; object centre of mass at {com0:.3f} m, palm lifted to {lift:.3f} m over it")
+    per_hand = run_scripted_grasp(env, set_backs, script)
+    for hand, r in per_hand.items():
+        print(f"{hand:>8}: highest COM {r['highest_com_z']} final {r['final_com_z']} success {r['succeeded']}")
+    metrics = {"object": args.object, "set_backs": list(set_backs), "start_com_z": round(com0, 4),
+               "goal_height": goal, "success_steps": env.cfg.success_steps,
+               "per_hand": per_hand, "lifted_into_band": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
+    config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
+              "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__}
+    path = write_result("scripted_grasp", args.object, metrics, config, device=args.device,
+                        wall_s=time.time() - t0, out_dir=args.results_dir)
+    print(f"result: {path}")
+    return metrics
+
+
+if __name__ == "__main__":
+    main()
