@@ -1,8 +1,12 @@
 """Benchmark the grasp env: env steps/s (random actions, retarget net, observations and reward included) and
-physics-only steps/s of the same worlds. One ``env_bench`` JSON per env count into docs/results/.
+physics-only steps/s of the same worlds. One ``env_bench`` JSON per env count and variant into docs/results/.
 
     python tools/bench_env.py --envs 8192,16384 --device cuda:0
     python tools/bench_env.py --envs 16 --device cpu --steps 20
+    python tools/bench_env.py --envs 8192 --variant --variant substeps=2 --variant stream_per_model=true
+
+Each ``--variant`` (scene overrides on top of ``--scene``; none: the defaults) is measured in the same process, so
+MuJoCo Warp compiles its kernels once for the whole comparison.
 """
 
 from __future__ import annotations
@@ -42,11 +46,16 @@ def sync(env: GraspEnv) -> None:
         torch.cuda.synchronize(env.device)
 
 
-def bench(num_envs: int, args: argparse.Namespace) -> dict:
+def variant_tag(overrides: dict) -> str:
+    """A file-name tag for scene overrides: ``substeps2-stream_per_modelTrue`` ('' for none)."""
+    return "-".join(f"{k}{v}" for k, v in overrides.items()).replace(" ", "").replace("[", "").replace("]", "")
+
+
+def bench(num_envs: int, args: argparse.Namespace, scene: dict) -> dict:
     objects = args.object.split(",")
     cfg = load_env_cfg(num_envs=num_envs, hands=args.hands.split(","), objects=objects, device=args.device,
                        allow_standin_retarget=True, student_obs=args.student)
-    env = GraspEnv(cfg, scene=load_scene_cfg(**args.scene))
+    env = GraspEnv(cfg, scene=load_scene_cfg(**scene))
     standin = [i for i, r in enumerate(env.retargeters) if type(r).__name__ == "StandInRetarget"]
     for i in standin:  # measure the cost of a real network even where none is trained yet
         env.retargeters[i] = random_net(env.groups[i].num_dof, env.device)
@@ -85,8 +94,9 @@ def bench(num_envs: int, args: argparse.Namespace) -> dict:
     config = {"steps": args.steps, "warmup": args.warmup, "nconmax": env.scene.nconmax, "njmax": env.scene.njmax,
               "timestep": env.scene.timestep, "cone": env.scene.cone, "solver_iterations": env.scene.solver_iterations,
               "ls_iterations": env.scene.ls_iterations, "stream_per_model": env.scene.stream_per_model,
-              "scene_overrides": args.scene}
-    path = write_result("env_bench", f"{num_envs}envs", metrics, config, device=args.device,
+              "scene_overrides": scene}
+    tag = variant_tag(scene)
+    path = write_result("env_bench", f"{num_envs}envs" + (f"-{tag}" if tag else ""), metrics, config, device=args.device,
                         wall_s=env_time + physics_time, out_dir=args.results_dir)
     print(metrics, "->", path, flush=True)
     env.close()
@@ -104,14 +114,20 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--results-dir", type=Path, default=None, help="where the env_bench JSON goes (docs/results)")
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="cfg/scene.yaml overrides to compare settings, e.g. substeps=2 ls_iterations=20")
+                   help="cfg/scene.yaml overrides for every measurement, e.g. substeps=2 ls_iterations=20")
+    p.add_argument("--variant", nargs="*", action="append", default=None, metavar="KEY=VALUE",
+                   help="one more setting to compare (scene overrides on top of --scene); repeat it")
     args = p.parse_args()
     try:
-        args.scene = parse_overrides(args.scene, "--scene")
+        base = parse_overrides(args.scene, "--scene")
+        variants = [{**base, **parse_overrides(v, "--variant")} for v in (args.variant or [[]])]
+        for v in variants:
+            load_scene_cfg(**v)  # a bad key or value fails here, before any kernel compiles
     except ConfigError as exc:
         p.error(str(exc))  # one usage line, exit status 2
-    for n in (int(x) for x in args.envs.split(",")):
-        bench(n, args)
+    for scene in variants:
+        for n in (int(x) for x in args.envs.split(",")):
+            bench(n, args, scene)
 
 
 if __name__ == "__main__":
