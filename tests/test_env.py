@@ -137,6 +137,9 @@ def test_falling_object_terminates():
     _, _, done, extras = env.step(torch.zeros(NUM_ENVS, env.num_actions))
     firsts = [sl.start for sl in env.slices]
     assert done[firsts].all() and not extras["time_outs"][firsts].any()
+    assert torch.equal(extras["fell"], done), "exactly the dropped objects count as falls"
+    for h in env.hands:  # one of the envs that ended per hand, and only that one, fell
+        assert float(extras["log"][f"Fall/{h.name}"]) == 1.0
 
 
 def test_fall_penalty_is_charged_on_the_falling_step_only():

@@ -231,8 +231,9 @@ class GraspEnv(VecEnv):
             done = terminated | time_out
             for k, v in terms.items():
                 self.episode_sums[k].add_(torch.nan_to_num(v))
-            extras = {"time_outs": time_out & ~terminated, "log": self._log(done, success, terms, exploded)}
-            extras["success"] = success
+            fell = fell & ~exploded
+            extras = {"time_outs": time_out & ~terminated, "log": self._log(done, success, fell, terms, exploded)}
+            extras["success"], extras["fell"] = success, fell
             done_ids = done.nonzero(as_tuple=False).squeeze(-1)
             if len(done_ids):
                 self.reset(done_ids)
@@ -247,13 +248,14 @@ class GraspEnv(VecEnv):
             bad.append(~finite | fast)
         return torch.cat(bad)
 
-    def _log(self, done, success, terms, exploded) -> dict[str, float | torch.Tensor]:
+    def _log(self, done, success, fell, terms, exploded) -> dict[str, float | torch.Tensor]:
         log: dict[str, float | torch.Tensor] = {f"Reward/{k}": v.mean() for k, v in terms.items()}
         log["Env/exploded"] = exploded.float().sum()
         for i, h in enumerate(self.hands):
             d = done[self.slices[i]]
             if d.any():
                 log[f"Success/{h.name}"] = success[self.slices[i]][d].float().mean()
+                log[f"Fall/{h.name}"] = fell[self.slices[i]][d].float().mean()
                 log[f"Episode_length/{h.name}"] = self.episode_length_buf[self.slices[i]][d].float().mean()
         if done.any():
             for k, v in self.episode_sums.items():

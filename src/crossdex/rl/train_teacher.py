@@ -29,7 +29,7 @@ from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
 from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_train_cfg
-from crossdex.rl.evaluate import evaluate
+from crossdex.rl.evaluate import evaluate_outcomes
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
 from crossdex.rl.runner import CrossDexRunner
@@ -100,9 +100,10 @@ def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[s
 
 
 def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int
-                   ) -> tuple[dict[str, float], dict[str, str]]:
-    """Success per hand (30-step criterion); a hand whose env cannot be built (no retarget net) is reported."""
-    success, skipped = {}, {}
+                   ) -> tuple[dict[str, dict[str, float]], dict[str, str]]:
+    """Success and fall rate per hand (30-step criterion); a hand whose env cannot be built (no retarget net) is
+    reported instead."""
+    outcomes, skipped = {}, {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
             eval_env = make_env(args, [hand], envs_per_hand, success_steps=30)
@@ -110,9 +111,9 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
             continue
-        success.update(evaluate(eval_env, policy, args.eval_episodes, criterion_steps=30))
+        outcomes.update(evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30))
         eval_env.close()
-    return success, skipped
+    return outcomes, skipped
 
 
 def export_artifacts(args: argparse.Namespace, runner: CrossDexRunner, env: GraspEnv, run_dir: Path) -> dict[str, str]:
@@ -221,11 +222,13 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         return {"result_path": None, "metrics": {"iterations": iterations}, "run_dir": run_dir}
 
     policy = runner.get_inference_policy(device=args.device)
-    success, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
-                                      args.eval_envs or min(512, max(1, args.envs // len(hands))))
+    outcomes, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
+                                       args.eval_envs or min(512, max(1, args.envs // len(hands))))
+    success = {h: r["success"] for h, r in outcomes.items()}
     artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
     metrics = {"object": args.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
                "episodes_per_hand": args.eval_episodes, "success": success, "criterion_steps": 30,
+               "fall": {h: r["fall"] for h, r in outcomes.items()},
                "train_hands": hands, "not_evaluated": skipped, "checkpoint": str(latest_checkpoint(run_dir)),
                "artifacts": artifacts}
     if info.is_distributed:
