@@ -141,6 +141,10 @@ def test_learn_until_chunks_and_stops_before_the_time_limit(monkeypatch):
     fake = _FakeRunner(clock, start=10)
     assert runner_mod.CrossDexRunner.learn_until(fake, 100, time_limit_s=7, chunk=3) == 6
     assert [c[0] for c in fake.calls] == [10, 13] and fake.current_learning_iteration == 15
+    # A finished run resumed (10 iterations done, 10 asked for): nothing trained, the last completed one is 9.
+    fake = _FakeRunner(clock, start=10)
+    assert runner_mod.CrossDexRunner.learn_until(fake, 10) == 0
+    assert fake.calls == [] and fake.current_learning_iteration == 9
 
 
 def test_settings_difference_names_the_first_nested_key_both_sides_have():

@@ -88,6 +88,5 @@ class CrossDexRunner(OnPolicyRunner):
             self.current_learning_iteration = nxt  # learn() starts here and ends on its last iteration
             self.learn(num_learning_iterations=n, init_at_random_ep_len=init_at_random_ep_len and nxt == start)
             nxt = self.current_learning_iteration + 1
-        if nxt > start:
-            self.current_learning_iteration = nxt - 1
+        self.current_learning_iteration = nxt - 1  # also when nothing was left to train (a resumed, finished run)
         return nxt - start
