@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp
+from crossdex.scene.objects import BOX_HALF_SIZE
 
 HANDS = ["shadow", "allegro", "leap", "inspire"]
 SET_BACKS = (0.04, 0.05)  # palm centre behind the box centre along the finger axis, one env each
@@ -23,5 +24,5 @@ def test_scripted_power_grasp_lifts_a_box_with_at_least_two_hands():
     assert all(e == -1 for r in result.values() for e in r["ended_at_step"]), f"an episode ended: {result}"
     heights = {h: r["final_com_z"] for h, r in result.items()}
     print(f"box centre heights after the scripted grasp (m, per set-back): {heights}")  # shown with pytest -s
-    lifted = [h for h, zs in heights.items() if max(zs) > env.scene.table_top + 0.03 + 0.1]
+    lifted = [h for h, zs in heights.items() if max(zs) > env.scene.table_top + BOX_HALF_SIZE + 0.1]
     assert len(lifted) >= 2, f"box centre heights after the scripted grasp: {heights}"

@@ -29,10 +29,6 @@ class GraspScript:
     plan: tuple[tuple[int, int, str, int], ...] = ((0, 0, "open", 120), (0, 1, "open", 60), (1, 1, "closed", 60),
                                                    (1, 2, "closed", 120))
 
-    @property
-    def steps(self) -> int:
-        return sum(p[3] for p in self.plan)
-
 
 def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> list[torch.Tensor]:
     """Arm joint positions of hand group ``group`` for each height of ``script.above_com``."""
@@ -58,8 +54,13 @@ def power_grasp_actions(env: GraspEnv) -> dict[str, torch.Tensor]:
     for name, value in (("open", basis.min_values[0]), ("closed", basis.max_values[0])):
         w = torch.zeros(basis.k)
         w[0] = value
-        out[name] = (2 * (w - basis.min_values) / (basis.max_values - basis.min_values) - 1).clamp(-1, 1)
+        out[name] = unscale_from_limits(w, basis.min_values, basis.max_values).clamp(-1, 1)
     return out
+
+
+def object_com_height(env: GraspEnv) -> torch.Tensor:
+    """Height of the object's centre of mass in every env (m, on the CPU)."""
+    return torch.cat([g.xipos[:, g.obj_body, 2] for g in env.groups]).cpu()
 
 
 def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript()
@@ -76,6 +77,7 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
     highest = torch.full((env.num_envs,), -np.inf)
     ended = torch.full((env.num_envs,), -1, dtype=torch.long)
     succeeded = torch.zeros(env.num_envs, dtype=torch.bool)
+    com = object_com_height(env)
     step = 0
     for src, dst, hand, steps in script.plan:
         for t in range(steps):
@@ -86,9 +88,9 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
                     q = (1 - a) * w[src] + a * w[dst]
                     actions[env.slices[i].start + j, :6] = unscale_from_limits(q, g.arm_lo, g.arm_hi)
                 actions[env.slices[i], 6:] = hand_action[hand]
-            com_before = torch.cat([g.xipos[:, g.obj_body, 2] for g in env.groups]).cpu()
+            com_before = com
             _, _, done, extras = env.step(actions)
-            com = torch.cat([g.xipos[:, g.obj_body, 2] for g in env.groups]).cpu()
+            com = object_com_height(env)
             first_end = (ended < 0) & done.cpu()
             succeeded |= first_end & extras["success"].cpu()
             highest = torch.where(ended < 0, torch.maximum(highest, torch.where(first_end, com_before, com)), highest)
@@ -97,7 +99,7 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
     out = {}
     for i, h in enumerate(env.hands):
         s = env.slices[i]
-        final = [round(float(g), 4) for g in env.groups[i].xipos[:, env.groups[i].obj_body, 2].cpu()]
-        out[h.name] = {"final_com_z": final, "highest_com_z": [round(float(z), 4) for z in highest[s]],
+        out[h.name] = {"final_com_z": [round(float(z), 4) for z in com[s]],
+                       "highest_com_z": [round(float(z), 4) for z in highest[s]],
                        "ended_at_step": [int(e) for e in ended[s]], "succeeded": [bool(v) for v in succeeded[s]]}
     return out
