@@ -19,17 +19,28 @@ from pathlib import Path
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp
+from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
+from crossdex.objects.catalog import resolve_objects
 from crossdex.results import write_result
 
 GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
+
+
+def set_back_list(text: str) -> tuple[float, ...]:
+    """``--set-backs``: comma-separated distances in metres."""
+    try:
+        return tuple(float(s) for s in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated distances in m, e.g. 0.02,0.04") from None
 
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--object", default="025_mug")
     p.add_argument("--hands", default="shadow,allegro,svh,ability", help="comma-separated, or 'all'")
-    p.add_argument("--set-backs", default="0.02,0.04,0.06", help="palm behind the centre along the finger axis (m)")
+    p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
+                   help="palm behind the centre along the finger axis (m), comma-separated")
     p.add_argument("--hold-steps", type=int, default=200,
                    help="control steps of the lift phase: the arm rises over the first half, then holds")
     p.add_argument("--device", default="cpu")
@@ -37,9 +48,13 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--results-dir", type=Path, default=None, help="default docs/results")
     args = p.parse_args(argv)
     t0 = time.time()
-    hands = resolve_hands(args.hands)
-    set_backs = tuple(float(s) for s in args.set_backs.split(","))
-    env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
+    try:
+        hands = resolve_hands(args.hands)
+        if args.object != "box":
+            resolve_objects([args.object])
+    except CrossDexError as exc:
+        p.error(str(exc))  # one usage line, exit status 2
+    env = GraspEnv(load_env_cfg(num_envs=len(args.set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, reset_arm_noise=0.0, reset_object_xy_noise=0.0,
                                 mount_noise_std=0.0, episode_length=1000,
                                 allow_standin_retarget=args.allow_standin_retarget))
@@ -49,10 +64,10 @@ def main(argv: list[str] | None = None) -> dict:
     plan = GraspScript().plan[:-1] + ((1, 2, "closed", args.hold_steps),)
     script = GraspScript(above_com=(0.13, GRASP_HEIGHT, lift), plan=plan)
     print(f"{env}; object centre of mass at {com0:.3f} m, palm lifted to {lift:.3f} m over it")
-    per_hand = run_scripted_grasp(env, set_backs, script)
+    per_hand = run_scripted_grasp(env, args.set_backs, script)
     for hand, r in per_hand.items():
         print(f"{hand:>8}: highest COM {r['highest_com_z']} final {r['final_com_z']} success {r['succeeded']}")
-    metrics = {"object": args.object, "set_backs": list(set_backs), "start_com_z": round(com0, 4),
+    metrics = {"object": args.object, "set_backs": list(args.set_backs), "start_com_z": round(com0, 4),
                "goal_height": goal, "success_steps": env.cfg.success_steps,
                "per_hand": per_hand, "lifted_into_band": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
