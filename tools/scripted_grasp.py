@@ -17,12 +17,14 @@ import time
 from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
+from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_objects
 from crossdex.results import write_result
+from crossdex.scene.config import load_scene_cfg
 
 GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
 
@@ -44,12 +46,15 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--hold-steps", type=int, default=200,
                    help="control steps of the lift phase: the arm rises over the first half, then holds")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
     p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
     p.add_argument("--results-dir", type=Path, default=None, help="default docs/results")
     args = p.parse_args(argv)
     t0 = time.time()
     try:
         hands = resolve_hands(args.hands)
+        scene = load_scene_cfg(**parse_overrides(args.scene, "--scene"))
         if args.object != "box":
             resolve_objects([args.object])
     except CrossDexError as exc:
@@ -57,7 +62,7 @@ def main(argv: list[str] | None = None) -> dict:
     env = GraspEnv(load_env_cfg(num_envs=len(args.set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, reset_arm_noise=0.0, reset_object_xy_noise=0.0,
                                 mount_noise_std=0.0, episode_length=1000,
-                                allow_standin_retarget=args.allow_standin_retarget))
+                                allow_standin_retarget=args.allow_standin_retarget), scene=scene)
     com0 = float(env.groups[0].xipos[0, env.groups[0].obj_body, 2])
     goal = env.cfg.reward.goal_height  # H, the COM's height above its rest height on the table, plus the table top
     lift = GRASP_HEIGHT + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
@@ -69,9 +74,10 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"{hand:>8}: highest COM {r['highest_com_z']} final {r['final_com_z']} success {r['succeeded']}")
     metrics = {"object": args.object, "set_backs": list(args.set_backs), "start_com_z": round(com0, 4),
                "goal_height": goal, "success_steps": env.cfg.success_steps,
-               "per_hand": per_hand, "lifted_into_band": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
+               "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
-              "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__}
+              "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
+              "scene_overrides": parse_overrides(args.scene, "--scene")}
     path = write_result("scripted_grasp", args.object, metrics, config, device=args.device,
                         wall_s=time.time() - t0, out_dir=args.results_dir)
     print(f"result: {path}")
