@@ -4,6 +4,7 @@ minibatch_size: 16384            # samples per mini-batch; num_mini_batches = nu
 runner:
   num_steps_per_env: 8
   save_interval: 50
+  keep_checkpoints: 10           # newest checkpoints a run keeps (0: all); not an rsl-rl key (crossdex.rl.runner)
   check_for_nan: true
   logger: tensorboard
   obs_groups: {actor: [policy], critic: [policy]}

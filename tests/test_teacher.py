@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from crossdex.errors import ConfigError
-from crossdex.rl.checkpoint import CheckpointError, join_parts, load_checkpoint, split_file
+from crossdex.rl.checkpoint import CheckpointError, join_parts, load_checkpoint, prune_checkpoints, split_file
 from crossdex.rl.train_teacher import latest_checkpoint, main
 
 ARGS = ["--object", "box", "--hands", "allegro,ability", "--envs", "16", "--device", "cpu", "--eval-episodes", "4",
@@ -36,6 +36,8 @@ def test_training_writes_checkpoints_and_eval_json(trained):
     for key in ("command", "commit", "device", "date", "wall_s", "config"):
         assert key in record
     assert latest_checkpoint(root / "run").name == "model_1.pt"
+    # Two chunks of one iteration (--save-interval 1), one tensorboard file: the writer stays open between them.
+    assert len(list((root / "run").glob("events.out.tfevents.*"))) == 1
 
 
 def test_rollout_is_recorded_to_mcap_and_actor_exported_to_onnx(trained):
@@ -121,11 +123,26 @@ class _FakeRunner:
 
     def __init__(self, clock: list[float], start: int = 0):
         self.current_learning_iteration, self.clock, self.calls = start, clock, []
+        self.cfg, self.closed = {"save_interval": 3}, 0
+
+    def close_log_writer(self) -> None:
+        self.closed += 1
 
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
         self.calls.append((self.current_learning_iteration, num_learning_iterations, init_at_random_ep_len))
         self.current_learning_iteration += num_learning_iterations - 1
         self.clock[0] += num_learning_iterations  # one second per iteration
+
+
+def test_prune_checkpoints_keeps_the_newest_by_iteration(tmp_path):
+    for it in (2, 10, 9, 100):
+        (tmp_path / f"model_{it}.pt").write_bytes(b"x")
+    (tmp_path / "student_1.pt").write_bytes(b"x")
+    deleted = prune_checkpoints(tmp_path, keep=2)
+    assert sorted(p.name for p in deleted) == ["model_2.pt", "model_9.pt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model_10.pt", "model_100.pt", "student_1.pt"]
+    with pytest.raises(ValueError, match="keep=0"):
+        prune_checkpoints(tmp_path, keep=0)
 
 
 def test_learn_until_chunks_and_stops_before_the_time_limit(monkeypatch):
@@ -137,6 +154,7 @@ def test_learn_until_chunks_and_stops_before_the_time_limit(monkeypatch):
     assert runner_mod.CrossDexRunner.learn_until(fake, 10, chunk=3) == 10
     assert fake.calls == [(0, 3, True), (3, 3, False), (6, 3, False), (9, 1, False)]
     assert fake.current_learning_iteration == 9
+    assert fake.cfg["save_interval"] == 3 and fake.closed == 1  # restored, and one writer closed at the end
     # Resumed at 10 with 7 s left: two chunks of 3 s fit, a third would end at 9 s.
     fake = _FakeRunner(clock, start=10)
     assert runner_mod.CrossDexRunner.learn_until(fake, 100, time_limit_s=7, chunk=3) == 6

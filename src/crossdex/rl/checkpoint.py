@@ -79,11 +79,27 @@ def join_parts(first_part: str | os.PathLike, out: str | os.PathLike) -> Path:
     return out
 
 
-def newest_checkpoint(folder: str | os.PathLike, prefix: str = "model") -> Path | None:
-    """The ``<prefix>_<iter>.pt`` with the highest iteration in ``folder`` (None if there is none)."""
+def checkpoints_by_iteration(folder: str | os.PathLike, prefix: str = "model") -> list[Path]:
+    """The ``<prefix>_<iter>.pt`` files in ``folder``, oldest iteration first (empty if there is none)."""
     folder = Path(folder)
     if not folder.is_dir():
-        return None
+        return []
     found = [(int(m.group(1)), p) for p in folder.glob(f"{prefix}_*.pt")
              if (m := re.fullmatch(rf"{re.escape(prefix)}_(\d+)\.pt", p.name))]
-    return max(found)[1] if found else None
+    return [p for _, p in sorted(found)]
+
+
+def newest_checkpoint(folder: str | os.PathLike, prefix: str = "model") -> Path | None:
+    """The ``<prefix>_<iter>.pt`` with the highest iteration in ``folder`` (None if there is none)."""
+    found = checkpoints_by_iteration(folder, prefix)
+    return found[-1] if found else None
+
+
+def prune_checkpoints(folder: str | os.PathLike, keep: int, prefix: str = "model") -> list[Path]:
+    """Delete all but the ``keep`` newest ``<prefix>_<iter>.pt`` in ``folder``; returns the deleted paths."""
+    if keep < 1:
+        raise ValueError(f"keep={keep}: keep at least the newest checkpoint")
+    old = checkpoints_by_iteration(folder, prefix)[:-keep]
+    for path in old:
+        path.unlink(missing_ok=True)
+    return old

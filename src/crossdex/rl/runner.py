@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import torch
 import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils import LogWriter
 
 from crossdex.errors import ConfigError
 from crossdex.rl import distributed
-from crossdex.rl.checkpoint import atomic_save, load_checkpoint
+from crossdex.rl.checkpoint import atomic_save, load_checkpoint, prune_checkpoints
 from crossdex.rl.env_settings import env_infos
 
 
@@ -25,6 +27,8 @@ class CrossDexRunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         self.saved_paths: list[str] = []  # checkpoints this process wrote
         train_cfg = dict(train_cfg)
+        # After each save only the newest this many model_<iter>.pt of the run folder are kept (0: all).
+        self.keep_checkpoints = int(train_cfg.pop("keep_checkpoints", 0) or 0)
         if train_cfg.pop("tf32", False) and str(device).startswith("cuda"):
             # TF32 tensor-core matmuls for the 1024-wide MLPs (PPO update, inference, retarget nets); CPU unaffected.
             torch.backends.cuda.matmul.allow_tf32 = True
@@ -58,6 +62,26 @@ class CrossDexRunner(OnPolicyRunner):
         atomic_save(saved, path)
         self.saved_paths.append(str(path))
         self.logger.save_model(path, self.current_learning_iteration)
+        if self.keep_checkpoints > 0:
+            prune_checkpoints(Path(path).parent, self.keep_checkpoints)
+
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
+        """rsl-rl's ``learn``, but a log writer opened by an earlier call is kept, so a run trained in chunks
+        (:meth:`learn_until`) writes one tensorboard file (rsl-rl opens a new writer per call and never closes
+        tensorboard's). Writers of logging services (rsl-rl's LogWriter) are stopped after each call, so they are
+        opened anew."""
+        if self.logger.writer is not None and not isinstance(self.logger.writer, LogWriter):
+            self.logger.init_logging_writer = lambda: None  # instance attribute: shadows the method for this call
+        try:
+            super().learn(num_learning_iterations, init_at_random_ep_len)
+        finally:
+            self.logger.__dict__.pop("init_logging_writer", None)
+
+    def close_log_writer(self) -> None:
+        """Flush and close the tensorboard writer (the next :meth:`learn` opens a new one)."""
+        writer, self.logger.writer = self.logger.writer, None
+        if writer is not None and not isinstance(writer, LogWriter):
+            writer.close()
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict | None:
@@ -78,15 +102,21 @@ class CrossDexRunner(OnPolicyRunner):
         """
         start = nxt = self.current_learning_iteration
         t0 = time.time()
-        while nxt < total_iterations:
-            n = min(chunk, total_iterations - nxt)
-            if time_limit_s is not None and nxt > start:
-                if distributed.broadcast_object(would_exceed(time.time() - t0, nxt - start, n, time_limit_s)):
-                    if distributed.is_main_process():
-                        print(f"time limit {time_limit_s:.0f} s reached: stopping after iteration {nxt - 1}")
-                    break
-            self.current_learning_iteration = nxt  # learn() starts here and ends on its last iteration
-            self.learn(num_learning_iterations=n, init_at_random_ep_len=init_at_random_ep_len and nxt == start)
-            nxt = self.current_learning_iteration + 1
+        # Every chunk ends with a checkpoint: rsl-rl's own every-save_interval one would only duplicate it.
+        interval, self.cfg["save_interval"] = self.cfg["save_interval"], 1 << 62
+        try:
+            while nxt < total_iterations:
+                n = min(chunk, total_iterations - nxt)
+                if time_limit_s is not None and nxt > start:
+                    if distributed.broadcast_object(would_exceed(time.time() - t0, nxt - start, n, time_limit_s)):
+                        if distributed.is_main_process():
+                            print(f"time limit {time_limit_s:.0f} s reached: stopping after iteration {nxt - 1}")
+                        break
+                self.current_learning_iteration = nxt  # learn() starts here and ends on its last iteration
+                self.learn(num_learning_iterations=n, init_at_random_ep_len=init_at_random_ep_len and nxt == start)
+                nxt = self.current_learning_iteration + 1
+        finally:
+            self.cfg["save_interval"] = interval
+            self.close_log_writer()
         self.current_learning_iteration = nxt - 1  # also when nothing was left to train (a resumed, finished run)
         return nxt - start
