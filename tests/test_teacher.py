@@ -123,15 +123,26 @@ class _FakeRunner:
 
     def __init__(self, clock: list[float], start: int = 0):
         self.current_learning_iteration, self.clock, self.calls = start, clock, []
-        self.cfg, self.closed = {"save_interval": 3}, 0
+        self.cfg, self.closed, self.logger = {"save_interval": 3}, 0, _FakeLogger()
 
     def close_log_writer(self) -> None:
         self.closed += 1
 
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
         self.calls.append((self.current_learning_iteration, num_learning_iterations, init_at_random_ep_len))
+        start = self.current_learning_iteration
+        for it in range(start, start + num_learning_iterations):
+            self.clock[0] += 1  # one second per iteration
+            self.logger.log(it=it, start_it=start, total_it=start + num_learning_iterations)
         self.current_learning_iteration += num_learning_iterations - 1
-        self.clock[0] += num_learning_iterations  # one second per iteration
+
+
+class _FakeLogger:
+    def __init__(self):
+        self.lines: list[tuple[int, int, int]] = []
+
+    def log(self, *, it: int, start_it: int, total_it: int) -> None:
+        self.lines.append((it, start_it, total_it))
 
 
 def test_prune_checkpoints_keeps_the_newest_by_iteration(tmp_path):
@@ -155,10 +166,13 @@ def test_learn_until_chunks_and_stops_before_the_time_limit(monkeypatch):
     assert fake.calls == [(0, 3, True), (3, 3, False), (6, 3, False), (9, 1, False)]
     assert fake.current_learning_iteration == 9
     assert fake.cfg["save_interval"] == 3 and fake.closed == 1  # restored, and one writer closed at the end
+    assert fake.logger.lines[4] == (4, 0, 10)  # progress over the whole run, not over the chunk 3 .. 5
+    assert "log" not in vars(fake.logger)
     # Resumed at 10 with 7 s left: two chunks of 3 s fit, a third would end at 9 s.
     fake = _FakeRunner(clock, start=10)
     assert runner_mod.CrossDexRunner.learn_until(fake, 100, time_limit_s=7, chunk=3) == 6
     assert [c[0] for c in fake.calls] == [10, 13] and fake.current_learning_iteration == 15
+    assert fake.logger.lines[0] == (10, 10, 17)  # at 1 s per iteration the 7 s limit ends after iteration 16
     # A finished run resumed (10 iterations done, 10 asked for): nothing trained, the last completed one is 9.
     fake = _FakeRunner(clock, start=10)
     assert runner_mod.CrossDexRunner.learn_until(fake, 10) == 0

@@ -104,6 +104,16 @@ class CrossDexRunner(OnPolicyRunner):
         t0 = time.time()
         # Every chunk ends with a checkpoint: rsl-rl's own every-save_interval one would only duplicate it.
         interval, self.cfg["save_interval"] = self.cfg["save_interval"], 1 << 62
+        log = self.logger.log
+
+        def log_whole_run(*, it: int, start_it: int, total_it: int, **kwargs) -> None:
+            """rsl-rl's progress block counts iterations and the ETA over the whole run, not over one chunk."""
+            last = total_iterations
+            if time_limit_s is not None:  # the iteration the time limit ends on, at the pace so far
+                last = min(last, start + int(time_limit_s / max(time.time() - t0, 1e-9) * (it + 1 - start)))
+            log(it=it, start_it=start, total_it=max(last, it + 1), **kwargs)
+
+        self.logger.log = log_whole_run
         try:
             while nxt < total_iterations:
                 n = min(chunk, total_iterations - nxt)
@@ -117,6 +127,7 @@ class CrossDexRunner(OnPolicyRunner):
                 nxt = self.current_learning_iteration + 1
         finally:
             self.cfg["save_interval"] = interval
+            self.logger.__dict__.pop("log", None)
             self.close_log_writer()
         self.current_learning_iteration = nxt - 1  # also when nothing was left to train (a resumed, finished run)
         return nxt - start
