@@ -142,6 +142,30 @@ def test_falling_object_terminates():
         assert float(extras["log"][f"Fall/{h.name}"]) == 1.0
 
 
+def test_rollout_falls_reports_the_step_the_displacement_and_the_hand():
+    from crossdex.rl.evaluate import rollout_falls
+
+    env = make_env()
+    calls = [0]
+
+    def policy(obs):  # on step 3 the first world of every hand gets its object moved 0.7 m along +x, on step 4
+        calls[0] += 1  # it is dropped below the table top
+        for g in env.groups:
+            if calls[0] == 3:
+                g.qpos[0, g.obj_qadr] += 0.7
+            if calls[0] == 4:
+                g.qpos[0, g.obj_qadr + 2] = 0.05
+            g.sim.kinematics()
+        return torch.zeros(env.num_envs, env.num_actions)
+
+    falls, ended = rollout_falls(env, policy, steps=5)
+    assert sorted(f.hand for f in falls) == sorted(h.name for h in env.hands)
+    for f in falls:
+        assert f.step == 4 and f.displacement[0] == pytest.approx(0.7, abs=0.01)
+        assert abs(f.displacement[1]) < 0.01 and 0.25 < f.highest_height < 0.35  # never lifted: about 0.3
+    assert ended == {h.name: 1 for h in env.hands}
+
+
 def test_fall_penalty_is_charged_on_the_falling_step_only():
     rewards = []
     for penalty in (0.0, 7.0):

@@ -73,3 +73,38 @@ def evaluate_by_object(env: GraspEnv, policy: Policy, episodes_per_hand: int, cr
         table[h.name] = {o: float(s[obj == i].sum() / f[obj == i].sum().clamp(min=1))
                          for i, o in enumerate(env.cfg.objects)}
     return table
+
+
+@dataclass
+class Fall:
+    """One episode that ended with the object off the table."""
+
+    hand: str
+    step: int  # control step of the episode on which the object fell
+    displacement: tuple[float, float]  # object xy moved from its start (world frame, m), just before the fall
+    highest_height: float  # highest H of the episode before the fall (0.3 on the table, 0.6 the goal)
+
+
+@torch.no_grad()
+def rollout_falls(env: GraspEnv, policy: Policy, steps: int) -> tuple[list[Fall], dict[str, int]]:
+    """Run ``policy`` for ``steps`` control steps from a reset of every env; returns each fall, and the number of
+    episodes that ended per hand (for any reason)."""
+    env.reset(torch.arange(env.num_envs, device=env.device))
+    obs = env.get_observations_after_reset()
+    hand_of = [h.name for h, sl in zip(env.hands, env.slices) for _ in range(sl.start, sl.stop)]
+    highest = torch.zeros(env.num_envs, device=env.device)
+    falls: list[Fall] = []
+    ended = {h.name: 0 for h in env.hands}
+    for _ in range(steps):
+        before = env.state()
+        highest = torch.maximum(highest, before["height"])
+        step = env.episode_length_buf.clone()
+        moved = before["object_pos"][:, :2] - env.object_xy0
+        obs, _, done, extras = env.step(policy(obs))
+        for i in extras["fell"].nonzero().flatten().tolist():
+            falls.append(Fall(hand_of[i], int(step[i]) + 1, (float(moved[i, 0]), float(moved[i, 1])),
+                              float(highest[i])))
+        for i in done.nonzero().flatten().tolist():
+            ended[hand_of[i]] += 1
+        highest[done] = 0.0
+    return falls, ended
