@@ -119,7 +119,7 @@ class DaggerTrainer:
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.student.parameters(), self.cfg.max_grad_norm)
                 self.optimizer.step()
-                losses.append(float(loss))
+                losses.append(float(loss.detach()))
         return sum(losses) / len(losses)
 
     def learn(self, total_iterations: int, time_limit_s: float | None = None, run_dir: Path | None = None) -> int:
