@@ -22,7 +22,7 @@ from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint
-from crossdex.rl.env_settings import env_from_settings, saved_env_settings
+from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.eval_cli import policy_from_checkpoint
 from crossdex.rl.evaluate import Fall, rollout_falls
 
@@ -56,9 +56,7 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.time()
     try:
         ckpt = load_checkpoint(args.ckpt, map_location=args.device)
-        saved = (ckpt.get("infos") or {}).get("env")
-        if saved is None:
-            raise CrossDexError(f"checkpoint {args.ckpt} has no env settings (infos.env): not a crossdex teacher")
+        saved = checkpoint_env(ckpt, args.ckpt)
         hands = resolve_hands(args.hands) if args.hands else list(saved["hands"])
         env = env_from_settings(saved_env_settings(saved), num_envs=args.envs_per_hand * len(hands), hands=hands,
                                 objects=list(saved["objects"])[:1], device=args.device, seed=args.seed)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import Any
 
 from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.errors import CrossDexError
 from crossdex.scene.config import load_scene_cfg
 
 
@@ -35,6 +37,14 @@ def env_infos(env) -> dict:
             "num_eigengrasps": cfg.num_eigengrasps, "retarget_objective": cfg.retarget_objective,
             "obs_hand_dof": cfg.obs_hand_dof, "obs_embodiment_label": cfg.obs_embodiment_label,
             "obs_mount_offset": cfg.obs_mount_offset, "env_cfg": env_cfg, "scene_cfg": plain_settings(env.scene)}
+
+
+def checkpoint_env(ckpt: dict, path: str | os.PathLike) -> dict[str, Any]:
+    """The env settings a checkpoint was trained with (``infos.env``, written by ``CrossDexRunner``)."""
+    saved = (ckpt.get("infos") or {}).get("env")
+    if not saved:
+        raise CrossDexError(f"checkpoint {path} has no env settings (infos.env); it was not written by crossdex")
+    return saved
 
 
 def saved_env_settings(saved: dict) -> tuple[dict, dict]:

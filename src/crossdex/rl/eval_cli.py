@@ -22,7 +22,7 @@ from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import evaluate_by_object
-from crossdex.rl.env_settings import env_from_settings, saved_env_settings
+from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 
 
@@ -47,9 +47,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = p.parse_args(argv)
     t0 = time.time()
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
-    saved = (ckpt.get("infos") or {}).get("env")
-    if saved is None:
-        raise CrossDexError(f"checkpoint {args.ckpt} has no env settings (infos.env); it was not written by crossdex")
+    saved = checkpoint_env(ckpt, args.ckpt)
     is_student = "student_state_dict" in ckpt
     if args.object:
         objects = ["box"] if args.object == "box" else resolve_objects(args.object)

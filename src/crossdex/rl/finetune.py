@@ -32,7 +32,7 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
-from crossdex.rl.env_settings import env_from_settings, saved_env_settings
+from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.train_teacher import latest_checkpoint
 
@@ -89,14 +89,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--results-dir", type=Path, default=None)
     return p.parse_args(argv)
-
-
-def checkpoint_env(ckpt: dict, path: Path) -> dict[str, Any]:
-    """The env settings a checkpoint was trained with (``infos.env``, written by :class:`CrossDexRunner`)."""
-    saved = (ckpt.get("infos") or {}).get("env")
-    if not saved:
-        raise CrossDexError(f"checkpoint {path} has no env settings (infos.env); it was not written by crossdex")
-    return saved
 
 
 def resolve_method(method: str | None, saved_env: dict | None, path: Path | None) -> str:
