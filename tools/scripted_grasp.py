@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.time()
     try:
         hands = resolve_hands(args.hands)
-        scene = load_scene_cfg(**parse_overrides(args.scene, "--scene"))
+        scene_overrides = parse_overrides(args.scene, "--scene")
+        scene = load_scene_cfg(**scene_overrides)
         if args.object != "box":
             resolve_objects([args.object])
     except CrossDexError as exc:
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> dict:
                "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
               "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
-              "scene_overrides": parse_overrides(args.scene, "--scene")}
+              "scene_overrides": scene_overrides}
     path = write_result("scripted_grasp", args.object, metrics, config, device=args.device,
                         wall_s=time.time() - t0, out_dir=args.results_dir)
     print(f"result: {path}")

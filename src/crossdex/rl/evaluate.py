@@ -91,7 +91,7 @@ def rollout_falls(env: GraspEnv, policy: Policy, steps: int) -> tuple[list[Fall]
     episodes that ended per hand (for any reason)."""
     env.reset(torch.arange(env.num_envs, device=env.device))
     obs = env.get_observations_after_reset()
-    hand_of = [h.name for h, sl in zip(env.hands, env.slices) for _ in range(sl.start, sl.stop)]
+    hand_of = [env.hands[i].name for i in env.hand_index.tolist()]
     highest = torch.zeros(env.num_envs, device=env.device)
     falls: list[Fall] = []
     ended = {h.name: 0 for h in env.hands}
