@@ -25,6 +25,7 @@ def distilled(tmp_path_factory):
     root = tmp_path_factory.mktemp("distill")
     for obj in OBJECTS:
         train_teacher.main(["--object", obj, *COMMON, "--eval-hands", "allegro", "--iters", "2", "--no-record",
+                            "--env", "episode_length=40",  # the student inherits it: short evaluations
                             "--run-dir", str(root / "teachers" / obj), "--results-dir", str(root / "results")])
     args = ["--objects", ",".join(OBJECTS), *COMMON, "--teacher-runs", str(root / "teachers"),
             "--experts", str(root / "no-experts.yaml"), "--run-dir", str(root / "student"),

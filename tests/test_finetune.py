@@ -16,7 +16,7 @@ from crossdex.rl.train_teacher import main as train_teacher
 
 TEACHER = ["--object", "box", "--hands", "allegro", "--envs", "16", "--device", "cpu", "--eval-episodes", "1",
            "--eval-envs", "1", "--eval-hands", "train", "--allow-standin-retarget", "--save-interval", "1",
-           "--no-record"]
+           "--no-record", "--env", "episode_length=40"]
 FINETUNE = ["--hand", "leap", "--envs", "16", "--device", "cpu", "--eval-episodes", "1", "--eval-envs", "1",
             "--allow-standin-retarget", "--save-interval", "1"]
 

@@ -22,7 +22,7 @@ from crossdex.rl.checkpoint import load_checkpoint
 
 ARGS = ["--object", "box", "--hands", "allegro,ability", "--envs", "8", "--device", "cpu", "--allow-standin-retarget",
         "--eval-episodes", "2", "--eval-envs", "2", "--eval-hands", "train", "--no-record", "--save-interval", "1",
-        "--dist-backend", "gloo"]
+        "--dist-backend", "gloo", "--env", "episode_length=40"]
 
 
 def free_port() -> int:

@@ -14,7 +14,7 @@ from crossdex.rl.train_teacher import latest_checkpoint, main
 
 ARGS = ["--object", "box", "--hands", "allegro,ability", "--envs", "16", "--device", "cpu", "--eval-episodes", "4",
         "--eval-envs", "4", "--eval-hands", "train", "--allow-standin-retarget", "--save-interval", "1",
-        "--record-steps", "20", "--env", "fall_height=0.15", "--scene", "hand_damping=0.2"]
+        "--record-steps", "20", "--env", "fall_height=0.15", "episode_length=40", "--scene", "hand_damping=0.2"]
 
 
 @pytest.fixture(scope="module")
