@@ -24,6 +24,8 @@ enforce_couplings: true             # coupled joints follow their drivers (false
 hand_self_collision: false
 hand_table_collision: true
 arm_collision: false               # arm links collide with table and object
+hand_collision: mesh                # mesh: convex hulls of the hand's link meshes; primitive: a box (rigid palm links)
+                                    # or capsule (jointed finger links) fitted to each mesh (cheaper collisions)
 maxhullvert: 32                     # cap on convex-hull vertices of mesh collision geoms
 friction: [1.0, 0.005, 0.0001]
 contact_solref: [0.01, 1.0]          # stiffer than MuJoCo's default 0.02 (>= 2 * timestep)

@@ -122,6 +122,34 @@ def test_fingers_closing_on_box_do_not_penetrate(hand):
     assert deepest < 0.005, f"{hand}: penetration {deepest * 1000:.1f} mm"
 
 
+def test_primitive_hand_collision_fits_each_mesh_with_a_box_or_capsule(hand):
+    """hand_collision=primitive: no hand mesh collides any more; each mesh geom became a capsule (finger links) or a
+    box (rigid palm parts) on the same body, centred where the mesh was and of about its size (fitted by inertia, so
+    within 0.4-1.35 of the mesh's longest half extent)."""
+    mesh, _ = compiled_scene(hand, "box")
+    prim, _ = compiled_scene(hand, "box", hand_collision="primitive")
+    assert mesh.ngeom == prim.ngeom
+    capsule, box, mesh_type = (int(t) for t in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_BOX,
+                                                 mujoco.mjtGeom.mjGEOM_MESH))
+    fitted = [g for g in range(mesh.ngeom) if mesh.geom_type[g] == mesh_type and mesh.geom_contype[g]]
+    assert fitted, f"{hand} has no collision meshes to fit"
+    assert not any(prim.geom_type[g] == mesh_type and prim.geom_contype[g] for g in range(prim.ngeom))
+    for g in fitted:
+        assert prim.geom_type[g] in (capsule, box)
+        assert prim.geom_bodyid[g] == mesh.geom_bodyid[g]
+        np.testing.assert_allclose(prim.geom_pos[g], mesh.geom_pos[g], atol=1e-6)
+        half = mesh.geom_aabb[g][3:].max()  # the mesh's longest half extent (its principal frame)
+        size = prim.geom_size[g]
+        reach = size[0] + size[1] if prim.geom_type[g] == capsule else size.max()
+        assert (size[:2 if prim.geom_type[g] == capsule else 3] > 0).all()
+        assert 0.4 * half <= reach <= 1.35 * half, f"{hand} geom {g}: fitted reach {reach:.4f}, mesh {half:.4f}"
+
+
+def test_unknown_hand_collision_is_rejected():
+    with pytest.raises(ConfigError, match="hand_collision 'hull' is not one of mesh, primitive"):
+        load_scene_cfg(hand_collision="hull")
+
+
 def test_unknown_hand_lists_valid_names():
     with pytest.raises(UnknownNameError, match="valid: ability, allegro, inspire, leap, shadow, svh"):
         build_scene_spec("barrett")

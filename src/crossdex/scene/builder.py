@@ -61,6 +61,14 @@ def set_contact_params(geom: mujoco.MjsGeom, cfg: SceneCfg) -> None:
     geom.solref, geom.solimp = cfg.contact_solref, cfg.contact_solimp
 
 
+def _fitted_primitive(body: mujoco.MjsBody, hand: HandCfg) -> mujoco.mjtGeom:
+    """The primitive MuJoCo fits to a hand link's collision mesh (the geom keeps its ``meshname``, so the compiler
+    sizes and places it by the mesh's inertia): a capsule for finger links (jointed, or a fingertip), a box for
+    rigid palm parts."""
+    finger = len(body.joints) > 0 or body.name in hand.fingertip_links
+    return mujoco.mjtGeom.mjGEOM_CAPSULE if finger else mujoco.mjtGeom.mjGEOM_BOX
+
+
 def _setup_geoms(spec: mujoco.MjSpec, hand: HandCfg, cfg: SceneCfg) -> None:
     hand_bodies = {b.name for b in _subtree_bodies(spec.body(hand.hand_root_link))}
     hand_affinity = BIT_OBJECT | (BIT_TABLE if cfg.hand_table_collision else 0)
@@ -74,6 +82,8 @@ def _setup_geoms(spec: mujoco.MjSpec, hand: HandCfg, cfg: SceneCfg) -> None:
             geom.contype, geom.conaffinity = BIT_HAND, hand_affinity
             geom.group = GROUP_COLLISION
             set_contact_params(geom, cfg)
+            if geom.type == mujoco.mjtGeom.mjGEOM_MESH and cfg.hand_collision == "primitive":
+                geom.type = _fitted_primitive(geom.parent, hand)
             if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
                 collision_meshes.add(geom.meshname)
         elif cfg.arm_collision:

@@ -10,6 +10,7 @@ from crossdex.paths import CFG_DIR
 
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
+HAND_COLLISIONS = ("mesh", "primitive")
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class SceneCfg:
     hand_self_collision: bool = False
     hand_table_collision: bool = True
     arm_collision: bool = False
+    hand_collision: str = "mesh"  # mesh: convex hulls of the link meshes; primitive: boxes and capsules fitted
     maxhullvert: int = 32
     friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     contact_solref: tuple[float, float] = (0.01, 1.0)
@@ -49,6 +51,8 @@ class SceneCfg:
             raise ConfigError(f"scene integrator {self.integrator!r} is not one of {', '.join(INTEGRATORS)}")
         if self.cone not in CONES:
             raise ConfigError(f"scene cone {self.cone!r} is not one of {', '.join(CONES)}")
+        if self.hand_collision not in HAND_COLLISIONS:
+            raise ConfigError(f"scene hand_collision {self.hand_collision!r} is not one of {', '.join(HAND_COLLISIONS)}")
         if self.contact_solref[0] < 2 * self.timestep:
             raise ConfigError(f"scene contact_solref time constant {self.contact_solref[0]} must be >= 2 * timestep "
                               f"({2 * self.timestep:.4f}) for a stable contact")
