@@ -47,12 +47,9 @@ class SceneCfg:
     stream_per_model: bool = False  # CUDA: each hand's model on its own stream, so their kernels overlap
 
     def __post_init__(self) -> None:
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(f"scene integrator {self.integrator!r} is not one of {', '.join(INTEGRATORS)}")
-        if self.cone not in CONES:
-            raise ConfigError(f"scene cone {self.cone!r} is not one of {', '.join(CONES)}")
-        if self.hand_collision not in HAND_COLLISIONS:
-            raise ConfigError(f"scene hand_collision {self.hand_collision!r} is not one of {', '.join(HAND_COLLISIONS)}")
+        for key, valid in (("integrator", INTEGRATORS), ("cone", CONES), ("hand_collision", HAND_COLLISIONS)):
+            if getattr(self, key) not in valid:
+                raise ConfigError(f"scene {key} {getattr(self, key)!r} is not one of {', '.join(valid)}")
         if self.contact_solref[0] < 2 * self.timestep:
             raise ConfigError(f"scene contact_solref time constant {self.contact_solref[0]} must be >= 2 * timestep "
                               f"({2 * self.timestep:.4f}) for a stable contact")
