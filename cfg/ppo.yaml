@@ -9,6 +9,7 @@ runner:
   logger: tensorboard
   obs_groups: {actor: [policy], critic: [policy]}
   tf32: true                     # CUDA only: TF32 matmuls (crossdex.rl.runner); not an rsl-rl key
+  arm_init_std: null             # initial std of the 6 arm actions alone (null: actor init_std); not an rsl-rl key
 algorithm:
   class_name: PPO
   num_learning_epochs: 5

@@ -188,3 +188,26 @@ def test_settings_difference_names_the_first_nested_key_both_sides_have():
     assert settings_difference(saved, newer) is None  # a setting the checkpoint predates is no difference
     other = ({"fall_height": 0.2, "reward": {"tip_near": 0.1}}, {"substeps": 2})
     assert settings_difference(saved, other) == ("env.reward.tip_near", 0.12, 0.1)
+
+
+def test_ppo_overrides_set_dotted_keys_and_name_the_valid_ones():
+    from crossdex.rl.config import load_train_cfg
+
+    cfg = load_train_cfg(16, overrides={"actor.distribution_cfg.init_std": 0.3, "algorithm.entropy_coef": 0.01})
+    assert cfg["actor"]["distribution_cfg"]["init_std"] == 0.3 and cfg["algorithm"]["entropy_coef"] == 0.01
+    assert load_train_cfg(16)["actor"]["distribution_cfg"]["init_std"] == 0.8  # the yaml itself is untouched
+    with pytest.raises(ConfigError, match="unknown key 'actor.distribution_cfg.init_sdt'.*init_std"):
+        load_train_cfg(16, overrides={"actor.distribution_cfg.init_sdt": 0.3})
+    with pytest.raises(SystemExit):  # the CLI refuses the typo before building an env
+        main([*ARGS, "--iters", "1", "--ppo", "algorithm.gama=0.9"])
+
+
+def test_arm_init_std_starts_only_the_arm_actions_at_their_own_noise(tmp_path):
+    out = main([*ARGS, "--iters", "1", "--run-dir", str(tmp_path / "run"), "--results-dir", str(tmp_path / "res"),
+                "--no-record", "--ppo", "runner.arm_init_std=0.1"])
+    ckpt = load_checkpoint(latest_checkpoint(out["run_dir"]))
+    std = ckpt["actor_state_dict"]["distribution.std_param"]
+    assert std.shape[0] == 6 + 9
+    assert torch.allclose(std[:6], torch.full((6,), 0.1), atol=0.02)  # one PPO update moves it a little
+    assert torch.allclose(std[6:], torch.full((9,), 0.8), atol=0.02)
+    assert json.loads(out["result_path"].read_text())["config"]["ppo_overrides"] == {"runner.arm_init_std": 0.1}

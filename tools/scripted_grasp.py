@@ -5,9 +5,11 @@ the hand's trained retarget network) in the training env, one env per set-back, 
 object's centre of mass would reach the success height. Writes ``docs/results/scripted_grasp-<object>-<date>.json``
 (per hand and set-back: highest and final centre-of-mass height, success, the step an episode ended). A hand that
 cannot lift the object this way may still learn another grasp; one that can shows the task is physically possible
-with the scene's drives, friction and force limits.
+with the scene's drives, friction and force limits. ``--action-noise S --copies N`` adds a PPO policy's exploration
+noise to the script's actions, N envs per set-back: can a policy whose mean is this grasp see a success?
 
     python tools/scripted_grasp.py --object 025_mug --hands shadow,allegro,svh,ability
+    python tools/scripted_grasp.py --object 025_mug --set-backs 0.04,0.06 --copies 4 --action-noise 0.8
 """
 
 from __future__ import annotations
@@ -17,9 +19,11 @@ import time
 from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
+import torch
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp
+from crossdex.envs.grasp_env import NUM_ARM
+from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp, set_back_list
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_objects
@@ -27,14 +31,6 @@ from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
 
 GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
-
-
-def set_back_list(text: str) -> tuple[float, ...]:
-    """``--set-backs``: comma-separated distances in metres."""
-    try:
-        return tuple(float(s) for s in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated distances in m, e.g. 0.02,0.04") from None
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -45,6 +41,12 @@ def main(argv: list[str] | None = None) -> dict:
                    help="palm behind the centre along the finger axis (m), comma-separated")
     p.add_argument("--hold-steps", type=int, default=200,
                    help="control steps of the lift phase: the arm rises over the first half, then holds")
+    p.add_argument("--action-noise", type=float, default=0.0,
+                   help="std of Gaussian noise added to every normalised action (a PPO policy's exploration)")
+    p.add_argument("--noise-on", choices=("all", "arm", "hand"), default="all",
+                   help="which actions get the noise: all, the 6 arm targets, or the hand's")
+    p.add_argument("--copies", type=int, default=1, help="envs per set-back (with --action-noise: a success rate)")
+    p.add_argument("--seed", type=int, default=0, help="of the action noise")
     p.add_argument("--device", default="cpu")
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
@@ -58,9 +60,12 @@ def main(argv: list[str] | None = None) -> dict:
         scene = load_scene_cfg(**scene_overrides)
         if args.object != "box":
             resolve_objects([args.object])
+        if args.copies < 1 or args.action_noise < 0:
+            raise CrossDexError(f"--copies {args.copies} must be >= 1 and --action-noise {args.action_noise} >= 0")
     except CrossDexError as exc:
         p.error(str(exc))  # one usage line, exit status 2
-    env = GraspEnv(load_env_cfg(num_envs=len(args.set_backs) * len(hands), hands=hands, objects=[args.object],
+    set_backs = args.set_backs * args.copies  # env j of a hand uses set_backs[j]
+    env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, reset_arm_noise=0.0, reset_object_xy_noise=0.0,
                                 mount_noise_std=0.0, episode_length=1000,
                                 allow_standin_retarget=args.allow_standin_retarget), scene=scene)
@@ -70,14 +75,21 @@ def main(argv: list[str] | None = None) -> dict:
     plan = GraspScript().plan[:-1] + ((1, 2, "closed", args.hold_steps),)
     script = GraspScript(above_com=(0.13, GRASP_HEIGHT, lift), plan=plan)
     print(f"{env}; object centre of mass at {com0:.3f} m, palm lifted to {lift:.3f} m over it")
-    per_hand = run_scripted_grasp(env, args.set_backs, script)
+    noise = torch.full((env.num_actions,), args.action_noise)
+    noise[NUM_ARM:] *= args.noise_on != "arm"
+    noise[:NUM_ARM] *= args.noise_on != "hand"
+    per_hand = run_scripted_grasp(env, set_backs, script, action_noise=noise, seed=args.seed)
     for hand, r in per_hand.items():
         print(f"{hand:>8}: highest COM {r['highest_com_z']} final {r['final_com_z']} success {r['succeeded']}")
-    metrics = {"object": args.object, "set_backs": list(args.set_backs), "start_com_z": round(com0, 4),
+    rates = {h: sum(r["succeeded"]) / len(r["succeeded"]) for h, r in per_hand.items()}
+    print(f"success rate per hand over {len(set_backs)} envs: {rates}")
+    metrics = {"object": args.object, "set_backs": list(args.set_backs), "env_set_backs": list(set_backs),
+               "action_noise": args.action_noise, "noise_on": args.noise_on, "success_rate": rates, "start_com_z": round(com0, 4),
                "goal_height": goal, "success_steps": env.cfg.success_steps,
                "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
               "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
+              "copies": args.copies, "action_noise": args.action_noise, "noise_on": args.noise_on, "seed": args.seed,
               "scene_overrides": scene_overrides}
     path = write_result("scripted_grasp", args.object, metrics, config, device=args.device,
                         wall_s=time.time() - t0, out_dir=args.results_dir)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Pack what a run on a GPU machine without these packages or assets needs beside the working tree (git-ignored):
-#   .devassets/        robots, the objects OBJS, eigengrasps, built objects and retarget nets, the commit
+#   .devassets/        robots, the objects OBJS, eigengrasps, built objects, retarget nets, start states, the commit
 #   .devwheels/x1..xN  the wheels staged by ../shared/device/stage-wheels.sh (.devwheels/p*), unpacked into one
 #                      site folder, xz-compressed and cut into PART-sized parts (default 60M: one part and the
 #                      working tree fit one call's 64 MiB, so 2 parts instead of 6)
@@ -28,6 +28,12 @@ for net in "$cache"/retarget/*/net-*.pt; do
   hand=$(basename "$(dirname "$net")"); mkdir -p ".devassets/cache/retarget/$hand"
   cp "$net" "${net%.pt}.json" ".devassets/cache/retarget/$hand/"
 done
+if [ -d "$cache/start_states" ]; then  # captured grasps (tools/capture_start_states.py) for start_state_fraction
+  mkdir -p .devassets/cache/start_states
+  for o in $objs; do
+    if [ -d "$cache/start_states/$o" ]; then cp -r "$cache/start_states/$o" .devassets/cache/start_states/; fi
+  done
+fi
 git rev-parse HEAD > .devassets/commit
 echo ".devassets: $(du -sh .devassets | cut -f1) ($(ls .devassets/cache/retarget | wc -l) retarget nets)"
 

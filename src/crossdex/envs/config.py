@@ -42,6 +42,7 @@ class GraspEnvCfg:
     mass_range: tuple[float, float] | None = None
     object_scales: tuple[float, ...] | None = None
     max_joint_velocity: float = 100.0
+    start_state_fraction: float = 0.0
     reward: RewardCfg = field(default_factory=RewardCfg)
 
     def __post_init__(self) -> None:
@@ -55,6 +56,11 @@ class GraspEnvCfg:
             r = getattr(self, name)
             if r is not None and not (len(r) == 2 and 0.0 < r[0] <= r[1]):
                 raise ConfigError(f"{name} {list(r)} must be [low, high] with 0 < low <= high")
+        if not 0.0 <= self.start_state_fraction <= 1.0:
+            raise ConfigError(f"start_state_fraction {self.start_state_fraction} must be in [0, 1]")
+        if self.start_state_fraction > 0 and (len(self.objects) > 1 or self.object_scales is not None):
+            raise ConfigError("start_state_fraction > 0 needs one object at one scale (start states are captured "
+                              f"per hand and object); got objects {list(self.objects)}, scales {self.object_scales}")
         if self.object_scales is not None:
             check_scales(self.object_scales)
             if "box" in self.objects:

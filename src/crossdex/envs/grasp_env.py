@@ -21,6 +21,8 @@ Optional terms (``obs_hand_dof``, ``obs_embodiment_label``, ``obs_mount_offset``
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import torch
 from tensordict import TensorDict
@@ -35,6 +37,7 @@ from crossdex.envs.config import GraspEnvCfg
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
 from crossdex.envs.rewards import fall_term, lifted, reward_terms
+from crossdex.envs.start_states import StartStates, load_start_states
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.utils.math import quat_apply, quat_conj, quat_mul
@@ -103,6 +106,12 @@ class GraspEnv(VecEnv):
                                                                       "r_fall")}
         self.point_ids = torch.zeros(n, cfg.num_points, dtype=torch.long, device=dev)
         self.common_step = 0
+        # Share of resets that start from a captured grasp (cfg.start_state_fraction; evaluations set it to 0).
+        self.start_state_fraction = cfg.start_state_fraction
+        self.start_states: list[StartStates] | None = None
+        if cfg.start_state_fraction > 0:
+            self.start_states = [load_start_states(cfg.objects[0], g.hand.name, g.mjm.nq, g.mjm.nv, g.ctrl.shape[1],
+                                                   self.num_actions).to(dev) for g in self.groups]
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
 
@@ -266,6 +275,7 @@ class GraspEnv(VecEnv):
     def reset(self, env_ids: torch.Tensor) -> None:
         """Reset the given envs (global indices); other envs are left untouched."""
         cfg = self.cfg
+        from_grasp: list[tuple[torch.Tensor, torch.Tensor]] = []  # (env ids, their last action) from start states
         for i, g in enumerate(self.groups):
             sl = self.slices[i]
             mask = (env_ids >= sl.start) & (env_ids < sl.stop)
@@ -302,12 +312,42 @@ class GraspEnv(VecEnv):
             g.ctrl[local] = targets
             self.mount_offset[ids] = offset
             self.object_xy0[ids] = start[:, :2]
+            if self.start_states is not None and self.start_state_fraction > 0:
+                from_grasp.append(self._reset_from_start_states(i, g, local))
             g.sim.kinematics()
         self.episode_length_buf[env_ids] = 0
         self.lift_count[env_ids] = 0
         self.actions[env_ids] = 0.0
+        for ids, actions in from_grasp:
+            self.actions[ids] = actions
         for v in self.episode_sums.values():
             v[env_ids] = 0.0
+
+    def _reset_from_start_states(self, i: int, g: HandGroup, local: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Overwrite a ``start_state_fraction`` share of the just-reset worlds ``local`` of group ``i`` with random
+        captured grasps (state, smoothed targets, mount offset, object start); returns their global env ids and last
+        actions, which :meth:`reset` writes after clearing the others."""
+        chosen = local[torch.rand(len(local), device=self.device, generator=self.gen) < self.start_state_fraction]
+        bank = self.start_states[i]
+        pick = torch.randint(0, len(bank), (len(chosen),), device=self.device, generator=self.gen)
+        g.qpos[chosen] = bank.qpos[pick]
+        g.qvel[chosen] = bank.qvel[pick]
+        self.targets[i][chosen] = bank.targets[pick]
+        g.ctrl[chosen] = bank.targets[pick]
+        g.body_pos[chosen, g.mount_body] = g.mount_nominal + bank.mount_offset[pick]
+        ids = chosen + self.slices[i].start
+        self.mount_offset[ids] = bank.mount_offset[pick]
+        self.object_xy0[ids] = bank.object_xy0[pick]
+        return ids, bank.actions[pick]
+
+    @contextmanager
+    def rest_pose_starts(self) -> Iterator["GraspEnv"]:
+        """Inside, every reset starts from the rest pose whatever ``start_state_fraction`` (evaluations, recordings)."""
+        saved, self.start_state_fraction = self.start_state_fraction, 0.0
+        try:
+            yield self
+        finally:
+            self.start_state_fraction = saved
 
     def _randomize_mass(self, g: HandGroup, local: torch.Tensor) -> torch.Tensor:
         """Scale the object's mass and inertia (same shape, other density) by U(mass_range); returns the factors."""

@@ -9,6 +9,8 @@ object, to check that a task is physically possible for a hand before training o
 
 from __future__ import annotations
 
+import argparse
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
@@ -28,6 +30,14 @@ class GraspScript:
     # (from waypoint, to waypoint, hand "open"/"closed", control steps); the arm moves over the first half, then holds
     plan: tuple[tuple[int, int, str, int], ...] = ((0, 0, "open", 120), (0, 1, "open", 60), (1, 1, "closed", 60),
                                                    (1, 2, "closed", 120))
+
+
+def set_back_list(text: str) -> tuple[float, ...]:
+    """``--set-backs``: comma-separated distances in metres."""
+    try:
+        return tuple(float(s) for s in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated distances in m, e.g. 0.02,0.04") from None
 
 
 def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> list[torch.Tensor]:
@@ -63,22 +73,15 @@ def object_com_height(env: GraspEnv) -> torch.Tensor:
     return torch.cat([g.xipos[:, g.obj_body, 2] for g in env.groups]).cpu()
 
 
-def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript()
-                       ) -> dict[str, dict[str, list[float]]]:
-    """Run ``script`` with env ``j`` of every hand using ``set_backs[j]`` (the env needs ``len(set_backs)`` envs per
-    hand, no reset noise and episodes longer than the script). Returns per hand, one entry per set-back: the object's
-    final and highest centre-of-mass height (m; the highest before the episode ended), the control step at which the
-    episode ended (-1: it did not) and whether it ended in success."""
+def scripted_actions(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript()
+                     ) -> Iterator[torch.Tensor]:
+    """The actions of ``script``, one control step at a time, env ``j`` of every hand using ``set_backs[j]`` (the env
+    needs ``len(set_backs)`` envs per hand)."""
     per_hand = env.num_envs // len(env.groups)
     if per_hand != len(set_backs):
         raise ValueError(f"{per_hand} envs per hand for {len(set_backs)} set-backs: give one env per set-back")
     hand_action = power_grasp_actions(env)
     waypoints = [[arm_waypoints(env, i, s, script) for s in set_backs] for i in range(len(env.groups))]
-    highest = torch.full((env.num_envs,), -np.inf)
-    ended = torch.full((env.num_envs,), -1, dtype=torch.long)
-    succeeded = torch.zeros(env.num_envs, dtype=torch.bool)
-    com = object_com_height(env)
-    step = 0
     for src, dst, hand, steps in script.plan:
         for t in range(steps):
             a = min(1.0, 2.0 * (t + 1) / steps)
@@ -88,14 +91,32 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
                     q = (1 - a) * w[src] + a * w[dst]
                     actions[env.slices[i].start + j, :6] = unscale_from_limits(q, g.arm_lo, g.arm_hi)
                 actions[env.slices[i], 6:] = hand_action[hand]
-            com_before = com
-            _, _, done, extras = env.step(actions)
-            com = object_com_height(env)
-            first_end = (ended < 0) & done.cpu()
-            succeeded |= first_end & extras["success"].cpu()
-            highest = torch.where(ended < 0, torch.maximum(highest, torch.where(first_end, com_before, com)), highest)
-            ended = torch.where(first_end, torch.full_like(ended, step), ended)
-            step += 1
+            yield actions
+
+
+def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript(),
+                       action_noise: float | torch.Tensor = 0.0, seed: int = 0) -> dict[str, dict[str, list[float]]]:
+    """Run ``script`` with env ``j`` of every hand using ``set_backs[j]`` (the env needs ``len(set_backs)`` envs per
+    hand and episodes longer than the script; set-backs may repeat). ``action_noise``: Gaussian noise of this std
+    (one number, or one per action dimension) added to the normalised actions (as a PPO policy's exploration adds it
+    to its mean), then clipped to [-1, 1].
+    Returns per hand, one entry per env: the object's final and highest centre-of-mass height (m; the highest before
+    the episode ended), the control step at which the episode ended (-1: it did not) and whether it ended in
+    success."""
+    gen = torch.Generator().manual_seed(seed)
+    highest = torch.full((env.num_envs,), -np.inf)
+    ended = torch.full((env.num_envs,), -1, dtype=torch.long)
+    succeeded = torch.zeros(env.num_envs, dtype=torch.bool)
+    com = object_com_height(env)
+    for step, actions in enumerate(scripted_actions(env, set_backs, script)):
+        actions = (actions + torch.as_tensor(action_noise) * torch.randn(actions.shape, generator=gen)).clamp(-1, 1)
+        com_before = com
+        _, _, done, extras = env.step(actions)
+        com = object_com_height(env)
+        first_end = (ended < 0) & done.cpu()
+        succeeded |= first_end & extras["success"].cpu()
+        highest = torch.where(ended < 0, torch.maximum(highest, torch.where(first_end, com_before, com)), highest)
+        ended = torch.where(first_end, torch.full_like(ended, step), ended)
     out = {}
     for i, h in enumerate(env.hands):
         s = env.slices[i]

@@ -31,21 +31,22 @@ def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criter
     Each env counts only its first ``ceil(episodes_per_hand / envs_of_its_hand)`` episodes, so every hand is
     scored on at least ``episodes_per_hand`` episodes.
     """
-    env.success_steps = criterion_steps
-    env.reset(torch.arange(env.num_envs, device=env.device))
-    obs = env.get_observations_after_reset()
-    need = torch.zeros(env.num_envs, dtype=torch.long, device=env.device)
-    for sl in env.slices:
-        need[sl] = math.ceil(episodes_per_hand / (sl.stop - sl.start))
-    finished = torch.zeros_like(need)
-    successes, falls = torch.zeros_like(need), torch.zeros_like(need)
-    while (finished < need).any():
-        obs, _, done, extras = env.step(policy(obs))
-        counting = done & (finished < need)
-        successes += (counting & extras["success"]).long()
-        falls += (counting & extras["fell"]).long()
-        finished += counting.long()
-    return EpisodeCounts(finished, successes, falls)
+    with env.rest_pose_starts():
+        env.success_steps = criterion_steps
+        env.reset(torch.arange(env.num_envs, device=env.device))
+        obs = env.get_observations_after_reset()
+        need = torch.zeros(env.num_envs, dtype=torch.long, device=env.device)
+        for sl in env.slices:
+            need[sl] = math.ceil(episodes_per_hand / (sl.stop - sl.start))
+        finished = torch.zeros_like(need)
+        successes, falls = torch.zeros_like(need), torch.zeros_like(need)
+        while (finished < need).any():
+            obs, _, done, extras = env.step(policy(obs))
+            counting = done & (finished < need)
+            successes += (counting & extras["success"]).long()
+            falls += (counting & extras["fell"]).long()
+            finished += counting.long()
+        return EpisodeCounts(finished, successes, falls)
 
 
 def evaluate_outcomes(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30
@@ -89,22 +90,23 @@ class Fall:
 def rollout_falls(env: GraspEnv, policy: Policy, steps: int) -> tuple[list[Fall], dict[str, int]]:
     """Run ``policy`` for ``steps`` control steps from a reset of every env; returns each fall, and the number of
     episodes that ended per hand (for any reason)."""
-    env.reset(torch.arange(env.num_envs, device=env.device))
-    obs = env.get_observations_after_reset()
-    hand_of = [env.hands[i].name for i in env.hand_index.tolist()]
-    highest = torch.zeros(env.num_envs, device=env.device)
-    falls: list[Fall] = []
-    ended = {h.name: 0 for h in env.hands}
-    for _ in range(steps):
-        before = env.state()
-        highest = torch.maximum(highest, before["height"])
-        step = env.episode_length_buf.clone()
-        moved = before["object_pos"][:, :2] - env.object_xy0
-        obs, _, done, extras = env.step(policy(obs))
-        for i in extras["fell"].nonzero().flatten().tolist():
-            falls.append(Fall(hand_of[i], int(step[i]) + 1, (float(moved[i, 0]), float(moved[i, 1])),
-                              float(highest[i])))
-        for i in done.nonzero().flatten().tolist():
-            ended[hand_of[i]] += 1
-        highest[done] = 0.0
-    return falls, ended
+    with env.rest_pose_starts():
+        env.reset(torch.arange(env.num_envs, device=env.device))
+        obs = env.get_observations_after_reset()
+        hand_of = [env.hands[i].name for i in env.hand_index.tolist()]
+        highest = torch.zeros(env.num_envs, device=env.device)
+        falls: list[Fall] = []
+        ended = {h.name: 0 for h in env.hands}
+        for _ in range(steps):
+            before = env.state()
+            highest = torch.maximum(highest, before["height"])
+            step = env.episode_length_buf.clone()
+            moved = before["object_pos"][:, :2] - env.object_xy0
+            obs, _, done, extras = env.step(policy(obs))
+            for i in extras["fell"].nonzero().flatten().tolist():
+                falls.append(Fall(hand_of[i], int(step[i]) + 1, (float(moved[i, 0]), float(moved[i, 1])),
+                                  float(highest[i])))
+            for i in done.nonzero().flatten().tolist():
+                ended[hand_of[i]] += 1
+            highest[done] = 0.0
+        return falls, ended

@@ -30,27 +30,28 @@ VECTOR_SCHEMA = {"type": "object", "properties": {"values": {"type": "array", "i
 @torch.no_grad()
 def rollout(env: GraspEnv, policy: Callable, steps: int) -> list[dict[str, dict]]:
     """``steps`` steps from a fresh reset; per step and hand the recorded quantities of the hand's first env."""
-    env.reset(torch.arange(env.num_envs, device=env.device))
-    obs = env.get_observations_after_reset()
-    frames = []
-    for _ in range(steps):
-        actions = policy(obs)
-        obs, reward, _, _ = env.step(actions)
-        frame = {}
-        for g, sl, hand in zip(env.groups, env.slices, env.hands):
-            frame[hand.name] = {
-                "qpos": g.qpos[0].cpu().numpy().copy(),
-                "joint_positions": g.qpos[0, torch.cat([g.arm_qadr, g.hand_qadr])].tolist(),
-                "joint_names": list(g.info.arm_joints + g.info.hand_joints),
-                "object_position": g.xpos[0, g.obj_body].tolist(),
-                "object_quaternion_wxyz": g.xquat[0, g.obj_body].tolist(),
-                "palm_position": g.site_xpos[0, g.palm_site].tolist(),
-                "fingertip_positions": g.site_xpos[0, g.all_tip_sites].tolist(),
-                "action": actions[sl.start].tolist(),
-                "reward": float(reward[sl.start]),
-            }
-        frames.append(frame)
-    return frames
+    with env.rest_pose_starts():
+        env.reset(torch.arange(env.num_envs, device=env.device))
+        obs = env.get_observations_after_reset()
+        frames = []
+        for _ in range(steps):
+            actions = policy(obs)
+            obs, reward, _, _ = env.step(actions)
+            frame = {}
+            for g, sl, hand in zip(env.groups, env.slices, env.hands):
+                frame[hand.name] = {
+                    "qpos": g.qpos[0].cpu().numpy().copy(),
+                    "joint_positions": g.qpos[0, torch.cat([g.arm_qadr, g.hand_qadr])].tolist(),
+                    "joint_names": list(g.info.arm_joints + g.info.hand_joints),
+                    "object_position": g.xpos[0, g.obj_body].tolist(),
+                    "object_quaternion_wxyz": g.xquat[0, g.obj_body].tolist(),
+                    "palm_position": g.site_xpos[0, g.palm_site].tolist(),
+                    "fingertip_positions": g.site_xpos[0, g.all_tip_sites].tolist(),
+                    "action": actions[sl.start].tolist(),
+                    "reward": float(reward[sl.start]),
+                }
+            frames.append(frame)
+        return frames
 
 
 def write_mcap(frames: list[dict[str, dict]], path: Path, dt: float) -> Path:

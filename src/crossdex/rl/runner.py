@@ -10,6 +10,7 @@ import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils import LogWriter
 
+from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.errors import ConfigError
 from crossdex.rl import distributed
 from crossdex.rl.checkpoint import atomic_save, load_checkpoint, prune_checkpoints
@@ -29,11 +30,23 @@ class CrossDexRunner(OnPolicyRunner):
         train_cfg = dict(train_cfg)
         # After each save only the newest this many model_<iter>.pt of the run folder are kept (0: all).
         self.keep_checkpoints = int(train_cfg.pop("keep_checkpoints", 0) or 0)
+        # Initial exploration std of the 6 arm actions alone (null: the actor's init_std for every action).
+        arm_init_std = train_cfg.pop("arm_init_std", None)
         if train_cfg.pop("tf32", False) and str(device).startswith("cuda"):
             # TF32 tensor-core matmuls for the 1024-wide MLPs (PPO update, inference, retarget nets); CPU unaffected.
             torch.backends.cuda.matmul.allow_tf32 = True
             torch.backends.cudnn.allow_tf32 = True
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        if arm_init_std is not None:
+            self.set_arm_init_std(float(arm_init_std))
+
+    def set_arm_init_std(self, std: float) -> None:
+        """Start the arm actions' exploration noise at ``std`` (a checkpoint loaded later overrides it)."""
+        dist_module = getattr(self.alg.actor, "distribution", None)
+        if std <= 0 or dist_module is None or not hasattr(dist_module, "std_param"):
+            raise ConfigError(f"arm_init_std {std}: needs a value > 0 and a Gaussian actor with std_type 'scalar'")
+        with torch.no_grad():
+            dist_module.std_param[:NUM_ARM] = std
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU set-up without its hard-coded NCCL: the process group is joined (or found) through

@@ -66,6 +66,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="cfg/env.yaml overrides, e.g. action_moving_average=0.2 mass_range=[0.5,1.5]")
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
+    p.add_argument("--ppo", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/ppo.yaml overrides with dotted keys, e.g. actor.distribution_cfg.init_std=0.3")
     add_method_args(p)  # --method (crossdex, mt_raw_oa, mt_raw_a, mt_raw_o) and the ablation knobs
     p.add_argument("--results-dir", type=Path, default=None)
     p.add_argument("--no-record", dest="record", action="store_false", help="skip ONNX, MCAP and image strip")
@@ -77,17 +79,22 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = p.parse_args(argv)
     try:
         args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
+        args.ppo = parse_overrides(args.ppo, "--ppo")
+        load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
     except ConfigError as exc:
         p.error(str(exc))  # one usage line, exit status 2
     return args
 
 
 def make_env(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
-             seed: int | None = None) -> GraspEnv:
+             seed: int | None = None, evaluation: bool = False) -> GraspEnv:
+    """The training env, or with ``evaluation`` one without start states (every episode from the rest pose)."""
+    overrides = {**overrides_from_args(args)[1], **args.env}
+    if evaluation:
+        overrides["start_state_fraction"] = 0.0
     cfg = load_env_cfg(num_envs=num_envs, hands=hands, objects=[args.object], device=args.device,
                        seed=args.seed if seed is None else seed,
-                       success_steps=success_steps, allow_standin_retarget=args.allow_standin_retarget,
-                       **{**overrides_from_args(args)[1], **args.env})
+                       success_steps=success_steps, allow_standin_retarget=args.allow_standin_retarget, **overrides)
     return GraspEnv(cfg, scene=load_scene_cfg(**args.scene))
 
 
@@ -106,7 +113,7 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
     outcomes, skipped = {}, {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
-            eval_env = make_env(args, [hand], envs_per_hand, success_steps=30)
+            eval_env = make_env(args, [hand], envs_per_hand, success_steps=30, evaluation=True)
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
@@ -191,7 +198,7 @@ def main(argv: list[str] | None = None) -> dict:
 def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, hands: list[str], run_dir: Path,
                        seed: int, backend: str, t0: float) -> dict:
     env = make_env(args, hands, args.envs, seed=seed)
-    train_cfg = load_train_cfg(args.envs)
+    train_cfg = load_train_cfg(args.envs, overrides=args.ppo)
     train_cfg["seed"] = seed
     if args.save_interval is not None:
         train_cfg["save_interval"] = args.save_interval
@@ -236,7 +243,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     config = {"object": args.object, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective, "device": args.device,
               "method": overrides_from_args(args)[0], **{k: getattr(env.cfg, k) for k in sorted(variant_keys())},
-              "env_overrides": args.env, "scene_overrides": args.scene,
+              "env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
               "world_size": info.world_size, "envs_per_rank": args.envs,
               "dist_backend": backend if info.is_distributed else None,
               "resumed": args.resume, "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}

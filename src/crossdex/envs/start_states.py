@@ -1,0 +1,111 @@
+"""Episode start states captured from the scripted grasp: the hand closed around the object, not yet lifted.
+
+An opt-in curriculum and a diagnostic (``start_state_fraction`` in cfg/env.yaml; not in the paper): a share of the
+resets start from one of these states instead of the arm's rest pose, so PPO sees "hold and lift" without first
+having to find a grasp. ``tools/capture_start_states.py`` runs :mod:`crossdex.envs.scripted_grasp` with the env's
+reset noise and keeps, per hand, the states at the end of the closing phase in which the fingertips and the palm
+are near the object and it still rests on the table. One ``.npz`` per hand and object under
+``<cache>/start_states/<object>/<hand>.npz``, read without pickle.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+
+from crossdex.errors import AssetError
+from crossdex.paths import cache_dir
+
+if TYPE_CHECKING:  # the env imports this module
+    from crossdex.envs.grasp_env import GraspEnv
+    from crossdex.envs.scripted_grasp import GraspScript
+
+
+@dataclass(frozen=True)
+class StartStates:
+    """``n`` captured states of one hand's worlds (every array has ``n`` rows)."""
+
+    qpos: torch.Tensor  # (n, nq) arm, hand and object joint positions
+    qvel: torch.Tensor  # (n, nv)
+    targets: torch.Tensor  # (n, nu) the smoothed actuator targets (moving-average state)
+    actions: torch.Tensor  # (n, num_actions) the last action (observed by the policy)
+    mount_offset: torch.Tensor  # (n, 3) the hand mount offset the state was captured with
+    object_xy0: torch.Tensor  # (n, 2) the object's start xy of that episode (r_xy refers to it)
+
+    def __len__(self) -> int:
+        return int(self.qpos.shape[0])
+
+    def to(self, device: torch.device | str) -> "StartStates":
+        return StartStates(**{f.name: getattr(self, f.name).to(device) for f in fields(self)})
+
+
+def start_states_path(obj: str, hand: str) -> Path:
+    return cache_dir("start_states", obj) / f"{hand}.npz"
+
+
+def save_start_states(states: StartStates, path: Path) -> Path:
+    """Write ``states`` to ``path`` atomically (plain arrays, no pickle)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez(tmp, **{f.name: getattr(states, f.name).detach().cpu().numpy() for f in fields(states)})
+    os.replace(tmp, path)
+    return path
+
+
+def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_actions: int) -> StartStates:
+    """The captured states of ``hand`` on ``obj``; clear errors when they are missing or do not fit the model."""
+    path = start_states_path(obj, hand)
+    hint = f"run `python tools/capture_start_states.py --object {obj} --hands {hand}`"
+    if not path.is_file():
+        raise AssetError(f"no start states for {hand} on {obj} ({path}): {hint}")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {f.name: torch.as_tensor(data[f.name], dtype=torch.float32) for f in fields(StartStates)}
+    except (OSError, ValueError, KeyError) as exc:
+        raise AssetError(f"start states {path} are unreadable ({exc}): {hint}") from None
+    states = StartStates(**arrays)
+    widths = {"qpos": nq, "qvel": nv, "targets": nu, "actions": num_actions, "mount_offset": 3, "object_xy0": 2}
+    for name, width in widths.items():
+        got = getattr(states, name)
+        if got.ndim != 2 or got.shape[1] != width or got.shape[0] != len(states):
+            raise AssetError(f"start states {path}: {name} has shape {tuple(got.shape)}, the model needs "
+                             f"({len(states)}, {width}); {hint}")
+    if len(states) == 0:
+        raise AssetError(f"start states {path} hold no state: {hint}")
+    return states
+
+
+def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
+                         rounds: int = 1) -> list[StartStates]:
+    """Per hand of ``env``, the states at the end of ``script``'s closing phase (its first three phases) in which
+    the mean fingertip and the palm distance are within the reward's "near" thresholds, the object is still within
+    2 cm of its rest height and no episode has ended. ``env`` needs ``len(set_backs)`` envs per hand (the set-backs
+    may repeat: each env has its own reset noise); ``rounds`` repeats the capture from fresh resets."""
+    from crossdex.envs.scripted_grasp import scripted_actions
+
+    close_steps = sum(steps for *_, steps in script.plan[:3])
+    rest = env.scene.table_top
+    kept: list[list[dict[str, torch.Tensor]]] = [[] for _ in env.groups]
+    for _ in range(rounds):
+        env.reset(torch.arange(env.num_envs, device=env.device))
+        alive = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
+        actions = scripted_actions(env, set_backs, script)
+        for _, action in zip(range(close_steps), actions):
+            _, _, done, _ = env.step(action)
+            alive &= ~done
+        s = env.state()
+        good = alive & (s["tip_dist"] <= env.cfg.reward.tip_near) & (s["palm_dist"] <= env.cfg.reward.palm_near)
+        good &= (s["height"] - rest).abs() <= 0.02
+        for i, g in enumerate(env.groups):
+            sl = env.slices[i]
+            local = good[sl].nonzero().flatten()
+            kept[i].append({"qpos": g.qpos[local], "qvel": g.qvel[local], "targets": env.targets[i][local],
+                            "actions": env.actions[sl][local], "mount_offset": env.mount_offset[sl][local],
+                            "object_xy0": env.object_xy0[sl][local]})
+    return [StartStates(**{f.name: torch.cat([r[f.name] for r in rounds_kept]).detach().cpu().clone()
+                           for f in fields(StartStates)}) for rounds_kept in kept]

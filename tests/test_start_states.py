@@ -1,0 +1,91 @@
+"""Start states from the scripted grasp (``start_state_fraction``): captured, saved, loaded, used only in training."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs.scripted_grasp import GraspScript
+from crossdex.envs.start_states import capture_grasp_states, save_start_states, start_states_path
+from crossdex.errors import AssetError, ConfigError
+
+HANDS = ["shadow", "allegro"]
+SET_BACKS = (0.04, 0.05)
+
+
+def box_env(num_envs: int, **overrides) -> GraspEnv:
+    return GraspEnv(load_env_cfg(num_envs=num_envs, hands=HANDS, objects=["box"], device="cpu",
+                                 allow_standin_retarget=True, **overrides))
+
+
+@pytest.fixture(scope="module")
+def captured(tmp_path_factory) -> tuple:
+    cache = tmp_path_factory.mktemp("cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("CROSSDEX_CACHE", str(cache))
+        env = box_env(len(SET_BACKS) * len(HANDS))
+        states = capture_grasp_states(env, SET_BACKS, GraspScript())
+        for hand, s in zip(HANDS, states):
+            if len(s):
+                save_start_states(s, start_states_path("box", hand))
+    return cache, states
+
+
+def test_capture_keeps_closed_grasps_near_the_resting_object(captured):
+    _, states = captured
+    assert all(len(s) >= 1 for s in states), [len(s) for s in states]
+    for s in states:
+        assert s.qpos.shape[0] == s.actions.shape[0] == s.mount_offset.shape[0] == len(s)
+        assert torch.isfinite(s.qpos).all() and torch.isfinite(s.qvel).all()
+        assert (s.actions[:, 6] > 0.9).all()  # the first eigengrasp at its closed end
+
+
+def test_env_resets_from_captured_states_and_evaluation_starts_at_rest(captured, monkeypatch):
+    cache, states = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    env = box_env(8, start_state_fraction=1.0)
+    s = env.state()
+    for i, g in enumerate(env.groups):
+        bank = states[i]
+        nearest = torch.cdist(g.qpos, bank.qpos).min(dim=1)
+        assert float(nearest.values.max()) == 0.0  # every world holds one captured state exactly
+        sl = env.slices[i]
+        assert torch.equal(env.actions[sl], bank.actions[nearest.indices])
+        assert torch.equal(env.mount_offset[sl], bank.mount_offset[nearest.indices])
+        assert (s["palm_dist"][sl] <= env.cfg.reward.palm_near).all()
+    assert torch.isfinite(env.get_observations()["policy"]).all()
+    with env.rest_pose_starts():
+        env.reset(torch.arange(env.num_envs))
+        assert (env.state()["palm_dist"] > 0.3).all()  # the arm's rest pose, far above the box
+        assert (env.actions == 0).all()
+    assert env.start_state_fraction == 1.0
+
+
+def test_fraction_zero_never_uses_start_states(captured, monkeypatch):
+    cache, _ = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    env = box_env(8, start_state_fraction=0.0)
+    assert env.start_states is None and (env.state()["palm_dist"] > 0.3).all()
+
+
+def test_missing_or_mismatched_start_states_are_clear_errors(tmp_path, monkeypatch):
+    monkeypatch.setenv("CROSSDEX_CACHE", str(tmp_path))
+    with pytest.raises(AssetError, match="no start states for shadow on box.*capture_start_states.py"):
+        box_env(4, start_state_fraction=0.5)
+    for hand in HANDS:
+        path = start_states_path("box", hand)
+        np.savez(path, **{k: np.zeros((2, 3), np.float32) for k in
+                          ("qpos", "qvel", "targets", "actions", "mount_offset", "object_xy0")})
+    with pytest.raises(AssetError, match="qpos has shape \\(2, 3\\)"):
+        box_env(4, start_state_fraction=0.5)
+
+
+@pytest.mark.parametrize("overrides, match", [
+    ({"start_state_fraction": 1.5}, "start_state_fraction 1.5 must be in"),
+    ({"start_state_fraction": 0.5, "objects": ["box", "025_mug"]}, "needs one object at one scale"),
+])
+def test_bad_start_state_settings_are_refused(overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        load_env_cfg(num_envs=8, hands=HANDS, **overrides)

@@ -1,0 +1,67 @@
+"""Capture episode start states for ``start_state_fraction``: each hand closed around the object by the scripted grasp.
+
+Runs the approach and closing phases of ``crossdex.envs.scripted_grasp`` with the env's reset noise (object xy,
+mount offset), ``--copies`` envs per set-back and hand, ``--rounds`` times, and keeps the states whose fingertips and
+palm are near the object while it still rests on the table (``crossdex.envs.start_states``). Writes
+``<cache>/start_states/<object>/<hand>.npz``; then train with, e.g., ``--env start_state_fraction=0.5``.
+
+    python tools/capture_start_states.py --object 025_mug --hands shadow,allegro,svh,ability
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
+from crossdex.config import parse_overrides
+from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs.scripted_grasp import GraspScript, set_back_list
+from crossdex.envs.start_states import capture_grasp_states, save_start_states, start_states_path
+from crossdex.errors import CrossDexError
+from crossdex.hands import resolve_hands
+from crossdex.objects.catalog import resolve_objects
+from crossdex.scene.config import load_scene_cfg
+
+
+def main(argv: list[str] | None = None) -> dict[str, int]:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--object", default="025_mug")
+    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="comma-separated, or 'all'")
+    p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
+                   help="palm behind the centre along the finger axis (m), comma-separated")
+    p.add_argument("--copies", type=int, default=8, help="envs per set-back and hand (each with its own noise)")
+    p.add_argument("--rounds", type=int, default=1, help="captures from fresh resets")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE", help="cfg/scene.yaml overrides")
+    p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
+    args = p.parse_args(argv)
+    t0 = time.time()
+    try:
+        hands = resolve_hands(args.hands)
+        scene = load_scene_cfg(**parse_overrides(args.scene, "--scene"))
+        if args.object != "box":
+            resolve_objects([args.object])
+        if args.copies < 1 or args.rounds < 1:
+            raise CrossDexError(f"--copies {args.copies} and --rounds {args.rounds} must be at least 1")
+    except CrossDexError as exc:
+        p.error(str(exc))  # one usage line, exit status 2
+    set_backs = args.set_backs * args.copies
+    env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
+                                device=args.device, allow_standin_retarget=args.allow_standin_retarget), scene=scene)
+    states = capture_grasp_states(env, set_backs, GraspScript(), rounds=args.rounds)
+    kept = {}
+    for hand, s in zip(hands, states):
+        kept[hand] = len(s)
+        tried = len(set_backs) * args.rounds
+        if len(s):
+            path = save_start_states(s, start_states_path(args.object, hand))
+            print(f"{hand:>8}: kept {len(s)} of {tried} grasps -> {path}")
+        else:
+            print(f"{hand:>8}: kept none of {tried} grasps (nothing written)")
+    print(f"{time.time() - t0:.0f} s")
+    return kept
+
+
+if __name__ == "__main__":
+    main()
