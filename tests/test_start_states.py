@@ -89,3 +89,27 @@ def test_missing_or_mismatched_start_states_are_clear_errors(tmp_path, monkeypat
 def test_bad_start_state_settings_are_refused(overrides, match):
     with pytest.raises(ConfigError, match=match):
         load_env_cfg(num_envs=8, hands=HANDS, **overrides)
+
+
+def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captured, monkeypatch, tmp_path):
+    import json
+
+    from crossdex.rl import eval_cli, train_teacher
+
+    cache, _ = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    out = train_teacher.main(["--object", "box", "--hands", ",".join(HANDS), "--envs", "8", "--device", "cpu",
+                              "--iters", "1", "--eval-episodes", "2", "--eval-envs", "2", "--eval-hands", "train",
+                              "--allow-standin-retarget", "--no-record", "--run-dir", str(tmp_path / "run"),
+                              "--results-dir", str(tmp_path / "res"), "--env", "start_state_fraction=0.5",
+                              "episode_length=30"])
+    record = json.loads(out["result_path"].read_text())
+    assert record["config"]["env_overrides"]["start_state_fraction"] == 0.5
+    ckpt = train_teacher.latest_checkpoint(out["run_dir"])
+    assert "start_state_fraction" not in torch.load(ckpt, weights_only=True)["infos"]["env"]["env_cfg"]
+    res = eval_cli.main(["--ckpt", str(ckpt), "--hands", ",".join(HANDS), "--envs-per-hand", "2", "--episodes", "2",
+                         "--device", "cpu", "--allow-standin-retarget", "--from-start-states",
+                         "--results-dir", str(tmp_path / "res")])
+    saved = json.loads(res["result_path"].read_text())
+    assert saved["kind"] == "grasp_start_eval" and saved["config"]["from_start_states"] is True
+    assert set(saved["metrics"]["success"]) == set(HANDS)

@@ -19,8 +19,11 @@ RESULTS_DIR = REPO_ROOT / "docs" / "results"
 def git_commit() -> str:
     """``git rev-parse HEAD`` plus ``-dirty`` when tracked files changed.
 
-    Outside a checkout (a copied tree on another machine) ``CROSSDEX_COMMIT`` names it, else ``none``.
+    ``CROSSDEX_COMMIT``, when set, names it instead (a copied tree on another machine, which may sit in an unrelated
+    checkout); outside a checkout without it: ``none``.
     """
+    if os.environ.get("CROSSDEX_COMMIT"):
+        return os.environ["CROSSDEX_COMMIT"]
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True,
                               check=True).stdout.strip()
@@ -28,7 +31,7 @@ def git_commit() -> str:
                                capture_output=True, text=True, check=True).stdout.strip()
         return head + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
-        return os.environ.get("CROSSDEX_COMMIT", "none")
+        return "none"
 
 
 def device_name(device: str) -> str:

@@ -196,7 +196,19 @@ def protocol(results: Sequence[Result]) -> str:
         if text:
             parts.append(f"seed {text}" if label == "seed" else f"{text} {label}")
     parts.append(_values(results, lambda r: r.device))
+    aids = _values(results, training_aids)
+    if aids:
+        parts.append(f"aids: {aids}")
     return " · ".join(parts)
+
+
+def training_aids(r: Result) -> str | None:
+    """The non-paper training aids of a run (start states, PPO overrides), or None."""
+    env = r.config.get("env_overrides") if isinstance(r.config.get("env_overrides"), dict) else {}
+    ppo = r.config.get("ppo_overrides") if isinstance(r.config.get("ppo_overrides"), dict) else {}
+    aids = [f"start states {env['start_state_fraction']}"] if env.get("start_state_fraction") else []
+    aids += [f"{k.rsplit('.', 1)[-1]} {v}" for k, v in sorted(ppo.items())]
+    return ", ".join(aids) or None
 
 
 # ------------------------------------------------------------------------------------------------ tables

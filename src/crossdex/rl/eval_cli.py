@@ -3,6 +3,8 @@
 The checkpoint's env settings (objects, action space, observation flags) are read from the checkpoint itself;
 ``--object`` overrides the object(s). Teachers (``model_<iter>.pt``) write a ``teacher_eval`` JSON with the success
 rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``student_eval`` JSON per hand and object.
+``--from-start-states`` starts every episode from a captured grasp instead (``tools/capture_start_states.py``; a
+diagnostic: can the policy lift what it already holds?) and writes a ``grasp_start_eval`` JSON, kept out of tables.
 """
 
 from __future__ import annotations
@@ -43,12 +45,16 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--allow-standin-retarget", action="store_true")
+    p.add_argument("--from-start-states", action="store_true",
+                   help="every episode starts from a captured grasp (teachers, one object; a diagnostic)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
     t0 = time.time()
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
     saved = checkpoint_env(ckpt, args.ckpt)
     is_student = "student_state_dict" in ckpt
+    if is_student and args.from_start_states:
+        p.error("--from-start-states: teachers only (start states are captured per hand and object)")
     if args.object:
         objects = ["box"] if args.object == "box" else resolve_objects(args.object)
     else:
@@ -61,14 +67,16 @@ def main(argv: list[str] | None = None) -> dict:
         try:
             env = env_from_settings(settings, num_envs=max(args.envs_per_hand, len(objects)), hands=[hand],
                                     objects=objects, device=args.device, seed=args.seed, success_steps=30,
-                                    student_obs=is_student, allow_standin_retarget=args.allow_standin_retarget)
+                                    student_obs=is_student, allow_standin_retarget=args.allow_standin_retarget,
+                                    start_state_fraction=1.0 if args.from_start_states else 0.0)
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"{hand}: skipped ({exc})")
             continue
         policy = (student_policy_from_checkpoint(ckpt, args.device) if is_student
                   else policy_from_checkpoint(ckpt, env, args.device))
-        for obj, rate in evaluate_by_object(env, policy, args.episodes, 30)[hand].items():
+        rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states)
+        for obj, rate in rates[hand].items():
             per_object[obj][hand] = rate
         print(f"{hand}: success {[round(per_object[o][hand], 3) for o in objects]} on {objects}")
         env.close()
@@ -78,12 +86,12 @@ def main(argv: list[str] | None = None) -> dict:
               "criterion_steps": 30, "train_hands": saved["hands"], "not_evaluated": skipped,
               "checkpoint": str(args.ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
-              **env_keys, "scene": scene_keys}
+              "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys}
     if is_student:
         kind, what = "student_eval", f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}
     else:
-        kind, what = "teacher_eval", f"{objects[0]}-eval"
+        kind, what = ("grasp_start_eval" if args.from_start_states else "teacher_eval"), f"{objects[0]}-eval"
         metrics = {"object": objects[0], **common}
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)

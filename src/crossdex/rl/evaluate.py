@@ -3,6 +3,7 @@ the other episodes ended (the object fell off the table, or time ran out)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -24,14 +25,15 @@ class EpisodeCounts:
 
 
 @torch.no_grad()
-def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30
-                   ) -> EpisodeCounts:
+def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
+                   rest_pose: bool = True) -> EpisodeCounts:
     """Count episodes per env until every hand has ``episodes_per_hand`` of them.
 
     Each env counts only its first ``ceil(episodes_per_hand / envs_of_its_hand)`` episodes, so every hand is
-    scored on at least ``episodes_per_hand`` episodes.
+    scored on at least ``episodes_per_hand`` episodes. Episodes start from the rest pose; with ``rest_pose=False``
+    as the env's ``start_state_fraction`` says (a diagnostic: from captured grasps).
     """
-    with env.rest_pose_starts():
+    with env.rest_pose_starts() if rest_pose else contextlib.nullcontext():
         env.success_steps = criterion_steps
         env.reset(torch.arange(env.num_envs, device=env.device))
         obs = env.get_observations_after_reset()
@@ -63,10 +65,10 @@ def evaluate(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_st
     return {h: r["success"] for h, r in evaluate_outcomes(env, policy, episodes_per_hand, criterion_steps).items()}
 
 
-def evaluate_by_object(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30
-                       ) -> dict[str, dict[str, float]]:
+def evaluate_by_object(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
+                       rest_pose: bool = True) -> dict[str, dict[str, float]]:
     """Success rate per hand and object: ``{hand: {object: rate}}`` (each object gets its share of episodes)."""
-    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps)
+    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps, rest_pose)
     table: dict[str, dict[str, float]] = {}
     for h, sl in zip(env.hands, env.slices):
         obj = env.object_index[sl]
