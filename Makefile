@@ -14,7 +14,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check fall-report assets retarget teacher distill finetune tables eval bench render clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report assets retarget teacher distill finetune tables eval bench render clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -36,6 +36,9 @@ demo: $(STAMP)
 
 grasp-check: $(STAMP)   # can each hand lift OBJ with a scripted power grasp? (before training on it)
 	$(BIN)/python tools/scripted_grasp.py --object $(OBJ) --hands $(HAND) --device $(DEVICE)
+
+start-states: $(STAMP)   # capture grasps of OBJ for the start-state curriculum (--env start_state_fraction=...)
+	$(BIN)/python tools/capture_start_states.py --object $(OBJ) --hands $(HAND) --device $(DEVICE)
 
 fall-report: $(STAMP)   # where and how a checkpoint's objects fall off the table
 	@test -n "$(CKPT)" || (echo "make fall-report needs CKPT=path/to/model_<iter>.pt" && exit 2)

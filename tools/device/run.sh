@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # GPU-machine driver: run on the machine from the tree root after tools/device/pack.sh and the staging calls.
-# usage: [HARD=s] [ENVS=n] [TAG=name] bash tools/device/run.sh teacher OBJ MINUTES [fresh|resume] [EVAL_HANDS] [args]
+# usage: [HARD=s] [ENVS=n] [TAG=name] [CKPT_IN=model_N.pt] bash tools/device/run.sh teacher OBJ MINUTES [fresh|resume]
+#          [EVAL_HANDS] [args]
 #        bash tools/device/run.sh bench [bench_env args...]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
 # ~/runs/OBJ[-TAG]; results, events and log in $OUT/run-OBJ[-TAG].tgz, the newest checkpoint split into 15 MB parts
@@ -13,13 +14,17 @@ mkdir -p $HOME/cache && cp -rn $D/cache/. $HOME/cache/
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
 mode=$1; shift
 if [ "$mode" = bench ]; then
-  python3 tools/bench_env.py --results-dir $OUT/results "$@" 2>&1 | grep -v Warning | tail -40
+  # line by line into $OUT/bench.log, so a call cut short still brings back what was measured
+  python3 -u tools/bench_env.py --results-dir $OUT/results "$@" 2>&1 | grep --line-buffered -v Warning \
+    | tee $OUT/bench.log | tail -40
   exit 0
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#
 NAME=$OBJ${TAG:+-$TAG}; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR
 export WARP_CACHE_PATH=$HOME/warpcache${TAG:+-$TAG}
 flags=(); [ "$RES" = resume ] && flags+=(--resume)
+# CKPT_IN: a checkpoint carried in (e.g. joined from an earlier session's parts) to resume from
+if [ -n "${CKPT_IN:-}" ]; then cp "$CKPT_IN" $RUN/; fi
 start=$(date +%s)
 timeout ${HARD:-520} python3 -m crossdex.rl.train_teacher --object $OBJ --envs ${ENVS:-8192} --iters 100000 --time-limit $MIN --save-interval 50 \
   --run-dir $RUN --results-dir $RES_DIR --eval-hands $EH "${flags[@]}" "$@" > $HOME/train-$NAME-$start.log 2>&1
