@@ -14,38 +14,20 @@ import argparse
 import time
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
-from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import GraspScript, set_back_list
+from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs
 from crossdex.envs.start_states import capture_grasp_states, save_start_states, start_states_path
-from crossdex.errors import CrossDexError
-from crossdex.hands import resolve_hands
-from crossdex.objects.catalog import resolve_objects
-from crossdex.scene.config import load_scene_cfg
 
 
 def main(argv: list[str] | None = None) -> dict[str, int]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--object", default="025_mug")
-    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="comma-separated, or 'all'")
-    p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
-                   help="palm behind the centre along the finger axis (m), comma-separated")
-    p.add_argument("--copies", type=int, default=8, help="envs per set-back and hand (each with its own noise)")
+    add_grasp_cli_args(p, copies=8)
     p.add_argument("--rounds", type=int, default=1, help="captures from fresh resets")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE", help="cfg/scene.yaml overrides")
-    p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
     args = p.parse_args(argv)
     t0 = time.time()
-    try:
-        hands = resolve_hands(args.hands)
-        scene = load_scene_cfg(**parse_overrides(args.scene, "--scene"))
-        if args.object != "box":
-            resolve_objects([args.object])
-        if args.copies < 1 or args.rounds < 1:
-            raise CrossDexError(f"--copies {args.copies} and --rounds {args.rounds} must be at least 1")
-    except CrossDexError as exc:
-        p.error(str(exc))  # one usage line, exit status 2
+    hands, _, scene = grasp_cli_inputs(p, args)
+    if args.rounds < 1:
+        p.error(f"--rounds {args.rounds} must be at least 1")
     set_backs = args.set_backs * args.copies
     env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, allow_standin_retarget=args.allow_standin_retarget), scene=scene)

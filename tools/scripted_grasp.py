@@ -20,50 +20,30 @@ from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 import torch
-from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.grasp_env import NUM_ARM
-from crossdex.envs.scripted_grasp import GraspScript, run_scripted_grasp, set_back_list
-from crossdex.errors import CrossDexError
-from crossdex.hands import resolve_hands
-from crossdex.objects.catalog import resolve_objects
+from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs, run_scripted_grasp
 from crossdex.results import write_result
-from crossdex.scene.config import load_scene_cfg
 
 GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
 
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--object", default="025_mug")
-    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="comma-separated, or 'all'")
-    p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
-                   help="palm behind the centre along the finger axis (m), comma-separated")
+    add_grasp_cli_args(p, copies=1)
     p.add_argument("--hold-steps", type=int, default=200,
                    help="control steps of the lift phase: the arm rises over the first half, then holds")
     p.add_argument("--action-noise", type=float, default=0.0,
                    help="std of Gaussian noise added to every normalised action (a PPO policy's exploration)")
     p.add_argument("--noise-on", choices=("all", "arm", "hand"), default="all",
                    help="which actions get the noise: all, the 6 arm targets, or the hand's")
-    p.add_argument("--copies", type=int, default=1, help="envs per set-back (with --action-noise: a success rate)")
     p.add_argument("--seed", type=int, default=0, help="of the action noise")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
-    p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
     p.add_argument("--results-dir", type=Path, default=None, help="default docs/results")
     args = p.parse_args(argv)
     t0 = time.time()
-    try:
-        hands = resolve_hands(args.hands)
-        scene_overrides = parse_overrides(args.scene, "--scene")
-        scene = load_scene_cfg(**scene_overrides)
-        if args.object != "box":
-            resolve_objects([args.object])
-        if args.copies < 1 or args.action_noise < 0:
-            raise CrossDexError(f"--copies {args.copies} must be >= 1 and --action-noise {args.action_noise} >= 0")
-    except CrossDexError as exc:
-        p.error(str(exc))  # one usage line, exit status 2
+    hands, scene_overrides, scene = grasp_cli_inputs(p, args)
+    if args.action_noise < 0:
+        p.error(f"--action-noise {args.action_noise} must be >= 0")
     set_backs = args.set_backs * args.copies  # env j of a hand uses set_backs[j]
     env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, reset_arm_noise=0.0, reset_object_xy_noise=0.0,

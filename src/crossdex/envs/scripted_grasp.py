@@ -12,13 +12,19 @@ from __future__ import annotations
 import argparse
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 import torch
 
+from crossdex.config import parse_overrides
 from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import GraspEnv
+from crossdex.errors import CrossDexError
+from crossdex.hands import resolve_hands
+from crossdex.objects.catalog import resolve_objects
+from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.scene.ik import reach
 
 
@@ -38,6 +44,37 @@ def set_back_list(text: str) -> tuple[float, ...]:
         return tuple(float(s) for s in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated distances in m, e.g. 0.02,0.04") from None
+
+
+def add_grasp_cli_args(p: argparse.ArgumentParser, copies: int) -> None:
+    """The options of the tools that run this script (``tools/scripted_grasp.py``, ``tools/capture_start_states.py``):
+    object, hands, set-backs, envs per set-back (default ``copies``), device, scene overrides, stand-in nets."""
+    p.add_argument("--object", default="025_mug")
+    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="comma-separated, or 'all'")
+    p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
+                   help="palm behind the centre along the finger axis (m), comma-separated")
+    p.add_argument("--copies", type=int, default=copies, help="envs per set-back and hand, each with its own noise")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
+    p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
+
+
+def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
+                     ) -> tuple[list[str], dict[str, Any], SceneCfg]:
+    """The hands, scene overrides and scene of :func:`add_grasp_cli_args`'s options, checked (object, hands, scene
+    keys, ``--copies``); bad input ends the tool with one usage line (exit status 2)."""
+    try:
+        hands = resolve_hands(args.hands)
+        scene_overrides = parse_overrides(args.scene, "--scene")
+        scene = load_scene_cfg(**scene_overrides)
+        if args.object != "box":
+            resolve_objects([args.object])
+    except CrossDexError as exc:
+        p.error(str(exc))
+    if args.copies < 1:
+        p.error(f"--copies {args.copies} must be at least 1")
+    return hands, scene_overrides, scene
 
 
 def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> list[torch.Tensor]:
