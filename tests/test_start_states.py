@@ -8,7 +8,7 @@ import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript
-from crossdex.envs.start_states import capture_grasp_states, save_start_states, start_states_path
+from crossdex.envs.start_states import capture_grasp_states, parse_stages, save_start_states, start_states_path
 from crossdex.errors import AssetError, ConfigError
 
 HANDS = ["shadow", "allegro"]
@@ -26,20 +26,26 @@ def captured(tmp_path_factory) -> tuple:
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("CROSSDEX_CACHE", str(cache))
         env = box_env(len(SET_BACKS) * len(HANDS))
-        states = capture_grasp_states(env, SET_BACKS, GraspScript())
+        states = capture_grasp_states(env, SET_BACKS, GraspScript(), stages=("pregrasp", "grasp"))
         for hand, s in zip(HANDS, states):
             if len(s):
                 save_start_states(s, start_states_path("box", hand))
     return cache, states
 
 
-def test_capture_keeps_closed_grasps_near_the_resting_object(captured):
+def test_capture_keeps_open_and_closed_hands_near_the_resting_object(captured):
     _, states = captured
-    assert all(len(s) >= 1 for s in states), [len(s) for s in states]
     for s in states:
         assert s.qpos.shape[0] == s.actions.shape[0] == s.mount_offset.shape[0] == len(s)
         assert torch.isfinite(s.qpos).all() and torch.isfinite(s.qvel).all()
-        assert (s.actions[:, 6] > 0.9).all()  # the first eigengrasp at its closed end
+        closed, opened = s.actions[:, 6] > 0.9, s.actions[:, 6] < -0.9  # first eigengrasp at its closed / open end
+        assert bool((closed | opened).all())
+        assert int(closed.sum()) >= 1 and int(opened.sum()) >= 1, (int(closed.sum()), int(opened.sum()))
+
+
+def test_capture_rejects_unknown_stages():
+    with pytest.raises(ValueError, match="choose from pregrasp, grasp"):
+        parse_stages("pregrasp,lift")
 
 
 def test_env_resets_from_captured_states_and_evaluation_starts_at_rest(captured, monkeypatch):

@@ -2,7 +2,8 @@
 
 Runs the approach and closing phases of ``crossdex.envs.scripted_grasp`` with the env's reset noise (object xy,
 mount offset), ``--copies`` envs per set-back and hand, ``--rounds`` times, and keeps the states whose fingertips and
-palm are near the object while it still rests on the table (``crossdex.envs.start_states``). Writes
+palm are near the object while it still rests on the table (``crossdex.envs.start_states``); ``--stages
+pregrasp,grasp`` also keeps the open hand at grasp height, before it closes. Writes
 ``<cache>/start_states/<object>/<hand>.npz``; then train with, e.g., ``--env start_state_fraction=0.5``.
 
     python tools/capture_start_states.py --object 025_mug --hands shadow,allegro,svh,ability
@@ -16,26 +17,32 @@ import time
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs
-from crossdex.envs.start_states import capture_grasp_states, save_start_states, start_states_path
+from crossdex.envs.start_states import capture_grasp_states, parse_stages, save_start_states, start_states_path
 
 
 def main(argv: list[str] | None = None) -> dict[str, int]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_grasp_cli_args(p, copies=8)
     p.add_argument("--rounds", type=int, default=1, help="captures from fresh resets")
+    p.add_argument("--stages", default="grasp",
+                   help="comma-separated: grasp (hand closed around the object), pregrasp (open, at grasp height)")
     args = p.parse_args(argv)
     t0 = time.time()
     hands, _, scene = grasp_cli_inputs(p, args)
     if args.rounds < 1:
         p.error(f"--rounds {args.rounds} must be at least 1")
+    try:
+        stages = parse_stages(args.stages)
+    except ValueError as exc:
+        p.error(str(exc))
     set_backs = args.set_backs * args.copies
     env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, allow_standin_retarget=args.allow_standin_retarget), scene=scene)
-    states = capture_grasp_states(env, set_backs, GraspScript(), rounds=args.rounds)
+    states = capture_grasp_states(env, set_backs, GraspScript(), rounds=args.rounds, stages=stages)
     kept = {}
     for hand, s in zip(hands, states):
         kept[hand] = len(s)
-        tried = len(set_backs) * args.rounds
+        tried = len(set_backs) * args.rounds * len(stages)
         if len(s):
             path = save_start_states(s, start_states_path(args.object, hand))
             print(f"{hand:>8}: kept {len(s)} of {tried} grasps -> {path}")

@@ -1,10 +1,12 @@
-"""Episode start states captured from the scripted grasp: the hand closed around the object, not yet lifted.
+"""Episode start states captured from the scripted grasp: the hand closed around the object, not yet lifted (and,
+optionally, the open hand at grasp height just before it closes).
 
 An opt-in curriculum and a diagnostic (``start_state_fraction`` in cfg/env.yaml; not in the paper): a share of the
 resets start from one of these states instead of the arm's rest pose, so PPO sees "hold and lift" without first
 having to find a grasp. ``tools/capture_start_states.py`` runs :mod:`crossdex.envs.scripted_grasp` with the env's
 reset noise and keeps, per hand, the states at the end of the closing phase in which the fingertips and the palm
-are near the object and it still rests on the table. One ``.npz`` per hand and object under
+are near the object and it still rests on the table ("grasp"; "pregrasp" adds the states before the closing, so the
+policy also practises closing the hand). One ``.npz`` per hand and object under
 ``<cache>/start_states/<object>/<hand>.npz``, read without pickle.
 """
 
@@ -80,32 +82,55 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
     return states
 
 
+#: capture stages: the scripted phase (``GraspScript.plan``) at whose end a state is taken, and whether the fingertips
+#: must already be near the object ("pregrasp": open hand at grasp height, only the palm must be near)
+STAGES: dict[str, tuple[int, bool]] = {"pregrasp": (1, False), "grasp": (2, True)}
+
+
+def parse_stages(text: str) -> tuple[str, ...]:
+    """``--stages``: comma-separated names of :data:`STAGES`."""
+    stages = tuple(s.strip() for s in text.split(",") if s.strip())
+    bad = [s for s in stages if s not in STAGES]
+    if bad or not stages:
+        raise ValueError(f"stages {text!r}: choose from {', '.join(STAGES)} (comma-separated)")
+    return stages
+
+
 def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
-                         rounds: int = 1) -> list[StartStates]:
-    """Per hand of ``env``, the states at the end of ``script``'s closing phase (its first three phases) in which
-    the mean fingertip and the palm distance are within the reward's "near" thresholds, the object is still within
-    2 cm of its rest height and no episode has ended. ``env`` needs ``len(set_backs)`` envs per hand (the set-backs
-    may repeat: each env has its own reset noise); ``rounds`` repeats the capture from fresh resets."""
+                         rounds: int = 1, stages: tuple[str, ...] = ("grasp",)) -> list[StartStates]:
+    """Per hand of ``env``, states of ``script`` at the end of each of ``stages`` (:data:`STAGES`; default: the
+    closed hand at the end of the closing phase) in which the palm distance (and for "grasp" the mean fingertip
+    distance) is within the reward's "near" thresholds, the object is still within 2 cm of its rest height and no
+    episode has ended. ``env`` needs ``len(set_backs)`` envs per hand (the set-backs may repeat: each env has its own
+    reset noise); ``rounds`` repeats the capture from fresh resets."""
     from crossdex.envs.scripted_grasp import scripted_actions
 
-    close_steps = sum(steps for *_, steps in script.plan[:3])
+    ends = {sum(steps for *_, steps in script.plan[:STAGES[s][0] + 1]): STAGES[s][1]
+            for s in parse_stages(",".join(stages))}
     rest = env.scene.table_top
     kept: list[list[dict[str, torch.Tensor]]] = [[] for _ in env.groups]
     for _ in range(rounds):
         env.reset(torch.arange(env.num_envs, device=env.device))
         alive = torch.ones(env.num_envs, dtype=torch.bool, device=env.device)
         actions = scripted_actions(env, set_backs, script)
-        for _, action in zip(range(close_steps), actions):
+        for step, action in zip(range(1, max(ends) + 1), actions):
             _, _, done, _ = env.step(action)
             alive &= ~done
-        s = env.state()
-        good = alive & (s["tip_dist"] <= env.cfg.reward.tip_near) & (s["palm_dist"] <= env.cfg.reward.palm_near)
-        good &= (s["height"] - rest).abs() <= 0.02
-        for i, g in enumerate(env.groups):
-            sl = env.slices[i]
-            local = good[sl].nonzero().flatten()
-            kept[i].append({"qpos": g.qpos[local], "qvel": g.qvel[local], "targets": env.targets[i][local],
-                            "actions": env.actions[sl][local], "mount_offset": env.mount_offset[sl][local],
-                            "object_xy0": env.object_xy0[sl][local]})
-    return [StartStates(**{f.name: torch.cat([r[f.name] for r in rounds_kept]).detach().cpu().clone()
-                           for f in fields(StartStates)}) for rounds_kept in kept]
+            if step in ends:
+                _keep_near_states(env, alive, ends[step], rest, kept)
+    return [StartStates(**{f.name: torch.cat([r[f.name] for r in stage_kept]).detach().cpu().clone()
+                           for f in fields(StartStates)}) for stage_kept in kept]
+
+
+def _keep_near_states(env: "GraspEnv", alive: torch.Tensor, tips_near: bool, rest: float,
+                      kept: list[list[dict[str, torch.Tensor]]]) -> None:
+    s = env.state()
+    good = alive & (s["palm_dist"] <= env.cfg.reward.palm_near) & ((s["height"] - rest).abs() <= 0.02)
+    if tips_near:
+        good &= s["tip_dist"] <= env.cfg.reward.tip_near
+    for i, g in enumerate(env.groups):
+        sl = env.slices[i]
+        local = good[sl].nonzero().flatten()
+        kept[i].append({"qpos": g.qpos[local], "qvel": g.qvel[local], "targets": env.targets[i][local],
+                        "actions": env.actions[sl][local], "mount_offset": env.mount_offset[sl][local],
+                        "object_xy0": env.object_xy0[sl][local]})
