@@ -119,3 +119,6 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
     saved = json.loads(res["result_path"].read_text())
     assert saved["kind"] == "grasp_start_eval" and saved["config"]["from_start_states"] is True
     assert set(saved["metrics"]["success"]) == set(HANDS)
+    banks = saved["config"]["start_state_banks"]
+    assert {h: banks[h]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
+    assert all(len(banks[h]["sha256"]) == 16 for h in HANDS)

@@ -12,6 +12,7 @@ policy also practises closing the hand). One ``.npz`` per hand and object under
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -48,6 +49,14 @@ class StartStates:
 
 def start_states_path(obj: str, hand: str) -> Path:
     return cache_dir("start_states", obj) / f"{hand}.npz"
+
+
+def bank_summary(obj: str, hand: str) -> dict[str, str | int]:
+    """Which bank a result used: its path, number of states and a short sha256 of the file (for result files)."""
+    path = start_states_path(obj, hand)
+    with np.load(path, allow_pickle=False) as data:
+        n = int(data["qpos"].shape[0])
+    return {"path": str(path), "states": n, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16]}
 
 
 def save_start_states(states: StartStates, path: Path) -> Path:

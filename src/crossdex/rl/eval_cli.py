@@ -16,6 +16,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
+from crossdex.envs.start_states import bank_summary
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_objects
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> dict:
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
     env_keys, scene_keys = settings = saved_env_settings(saved)  # the physics and reward it was trained in
-    per_object, skipped = {o: {} for o in objects}, {}
+    per_object, skipped, banks = {o: {} for o in objects}, {}, {}
     for hand in resolve_hands(args.hands):
         try:
             env = env_from_settings(settings, num_envs=max(args.envs_per_hand, len(objects)), hands=[hand],
@@ -73,6 +74,8 @@ def main(argv: list[str] | None = None) -> dict:
             skipped[hand] = str(exc)
             print(f"{hand}: skipped ({exc})")
             continue
+        if args.from_start_states:
+            banks[hand] = bank_summary(objects[0], hand)
         policy = (student_policy_from_checkpoint(ckpt, args.device) if is_student
                   else policy_from_checkpoint(ckpt, env, args.device))
         rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states)
@@ -87,6 +90,8 @@ def main(argv: list[str] | None = None) -> dict:
               "checkpoint": str(args.ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
               "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys}
+    if banks:
+        config["start_state_banks"] = banks
     if is_student:
         kind, what = "student_eval", f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}
