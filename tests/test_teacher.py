@@ -70,6 +70,20 @@ def test_resume_restores_iteration_and_optimizer(trained):
     assert step(final) > step(saved)
 
 
+def test_samples_count_on_across_a_resume_with_fewer_envs(trained, tmp_path):
+    root, _ = trained
+    first = load_checkpoint(root / "run" / "model_1.pt")
+    assert first["infos"]["samples"] == 2 * 16 * 8
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(root / "run" / "model_1.pt", run)
+    fewer = [("8" if a == "16" else a) for a in ARGS]
+    done = main([*fewer, "--iters", "3", "--run-dir", str(run), "--resume", "--no-record", "--results-dir",
+                 str(tmp_path)])
+    assert done["metrics"]["samples"] == 2 * 16 * 8 + 1 * 8 * 8
+    assert load_checkpoint(latest_checkpoint(run))["infos"]["samples"] == 2 * 16 * 8 + 1 * 8 * 8
+
+
 def test_resume_with_other_env_settings_is_refused(trained, tmp_path):
     root, _ = trained
     other = [("fall_height=0.25" if a == "fall_height=0.15" else a) for a in ARGS]

@@ -248,7 +248,7 @@ def main(argv: list[str] | None = None) -> dict:
     eval_env = make_env(args, p, args.eval_envs, success_steps=30) if separate else env
     success = evaluate(eval_env, policy, args.eval_episodes, criterion_steps=30)
     metrics = {"hand": args.hand, "method": p.method, "from": infos["from"], "objects": p.objects,
-               "iterations": iterations, "samples": iterations * args.envs * train_cfg["num_steps_per_env"],
+               "iterations": iterations, "samples": runner.samples_done(iterations),
                "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes, "success": success,
                "criterion_steps": 30, "kl_coef": p.kl_coef,
                "kl_to_pretrained": {"before": kl_before, "after": kl_after} if p.from_pretrained else None,

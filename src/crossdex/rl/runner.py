@@ -37,6 +37,11 @@ class CrossDexRunner(OnPolicyRunner):
             torch.backends.cuda.matmul.allow_tf32 = True
             torch.backends.cudnn.allow_tf32 = True
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        # Samples of every rank per iteration; a resumed run counts on from the checkpoint's total (which may
+        # have been trained with another number of envs), see samples_done().
+        world_size = distributed.dist_info().world_size
+        self.samples_per_iteration = env.num_envs * int(self.cfg["num_steps_per_env"]) * world_size
+        self._samples_base, self._iterations_base = 0, 0
         if arm_init_std is not None:
             self.set_arm_init_std(float(arm_init_std))
 
@@ -71,7 +76,8 @@ class CrossDexRunner(OnPolicyRunner):
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
-        saved["infos"] = {"env": env_infos(self.env), **(infos or {})}
+        saved["infos"] = {"env": env_infos(self.env), "samples": self.samples_done(self.current_learning_iteration + 1),
+                          **(infos or {})}
         atomic_save(saved, path)
         self.saved_paths.append(str(path))
         self.logger.save_model(path, self.current_learning_iteration)
@@ -102,7 +108,16 @@ class CrossDexRunner(OnPolicyRunner):
         if self.alg.load(loaded, load_cfg, strict):
             # The saved iteration was completed: continue with the next one.
             self.current_learning_iteration = int(loaded["iter"]) + 1
+            infos = loaded.get("infos") or {}
+            self._iterations_base = self.current_learning_iteration
+            # checkpoints written before samples were recorded: assume they ran with this run's envs
+            self._samples_base = int(infos.get("samples", self._iterations_base * self.samples_per_iteration))
         return loaded.get("infos")
+
+    def samples_done(self, completed_iterations: int) -> int:
+        """Environment samples (all ranks) collected by the end of ``completed_iterations`` iterations, counting
+        the resumed checkpoint's own total."""
+        return self._samples_base + (completed_iterations - self._iterations_base) * self.samples_per_iteration
 
     def learn_until(self, total_iterations: int, time_limit_s: float | None = None, chunk: int = 50,
                     init_at_random_ep_len: bool = True) -> int:

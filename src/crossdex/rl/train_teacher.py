@@ -215,7 +215,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
                        chunk=train_cfg["save_interval"])
     train_wall = time.time() - t_train
     iterations = runner.current_learning_iteration + 1
-    samples = iterations * args.envs * train_cfg["num_steps_per_env"] * info.world_size
+    samples = runner.samples_done(iterations)
     trained = runner.alg.save()
     weight_diff = distributed.max_rank_diff([*trained["actor_state_dict"].values(),
                                              *trained["critic_state_dict"].values()])
