@@ -14,7 +14,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check start-states fall-report assets retarget teacher distill finetune tables eval bench render clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget teacher distill finetune tables eval bench render clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -43,6 +43,10 @@ start-states: $(STAMP)   # capture grasps of OBJ for the start-state curriculum 
 fall-report: $(STAMP)   # where and how a checkpoint's objects fall off the table
 	@test -n "$(CKPT)" || (echo "make fall-report needs CKPT=path/to/model_<iter>.pt" && exit 2)
 	$(BIN)/python tools/fall_report.py --ckpt $(CKPT) --device $(DEVICE)
+
+approach-report: $(STAMP)   # how close a checkpoint's hands get to the object from the rest pose, and where they hover
+	@test -n "$(CKPT)" || (echo "make approach-report needs CKPT=path/to/model_<iter>.pt" && exit 2)
+	$(BIN)/python tools/approach_report.py --ckpt $(CKPT) --device $(DEVICE)
 
 assets: $(STAMP)
 	$(BIN)/python tools/build_objects.py --objects $(OBJS) --jobs $(JOBS)

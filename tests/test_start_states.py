@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -122,3 +125,14 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
     banks = saved["config"]["start_state_banks"]
     assert {h: banks[h]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
     assert all(len(banks[h]["sha256"]) == 16 for h in HANDS)
+    # The approach report from the captured states: every palm starts near the object, so it was near at once.
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import approach_report
+
+    report = approach_report.main(["--ckpt", str(ckpt), "--envs-per-hand", "2", "--steps", "6", "--pose-step", "3",
+                                   "--device", "cpu", "--from-start-states", "--allow-standin-retarget",
+                                   "--results-dir", str(tmp_path / "res")])
+    for hand in HANDS:
+        r = report["per_hand"][hand]
+        assert r["min_palm_dist"] <= 0.15 and r["near_steps"] >= 1 and r["highest_height"] >= 0.29
+        assert r["palm_normal_z_at_pose_step"] < -0.5  # the scripted grasp holds the palm facing down

@@ -1,0 +1,84 @@
+"""How far does a policy get towards a grasp? Runs a checkpoint deterministically from the rest pose (or from the
+captured start states) and reports per hand: how close the fingertips and the palm came to the object, for how
+many steps they were "near" (the reward's r_height condition), how high the object went, and where the palm was
+at ``--pose-step`` (offset from the object's centre, world frame, and the palm normal's z: -1 is facing down).
+
+    python tools/approach_report.py --ckpt runs/<run>/model_<iter>.pt --envs-per-hand 8 --steps 300
+
+Each env is followed until its first episode ends. Writes ``docs/results/approach_report-<object>-<date>.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
+from crossdex.envs import GraspEnv
+from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
+
+
+def palm_normals(env: GraspEnv) -> torch.Tensor:
+    """The palm normal of every env in the world frame, (num_envs, 3)."""
+    out = []
+    for g in env.groups:
+        xmat = g.sim.view(g.sim.data.site_xmat)[:, g.palm_site].reshape(-1, 3, 3)
+        out.append(xmat @ torch.tensor(g.hand.retarget.palm_normal, dtype=xmat.dtype, device=xmat.device))
+    return torch.cat(out)
+
+
+def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[str, dict]:
+    """Per hand, the approach statistics of one deterministic rollout of ``steps`` control steps."""
+    n = env.num_envs
+    min_tip = torch.full((n,), float("inf"), device=env.device)
+    min_palm, highest = min_tip.clone(), torch.zeros(n, device=env.device)
+    near_steps = torch.zeros(n, device=env.device)
+    alive = torch.ones(n, dtype=torch.bool, device=env.device)
+    pose = None
+    env.reset(torch.arange(n, device=env.device))
+    obs = env.get_observations()
+    near_tip, near_palm = env.cfg.reward.tip_near, env.cfg.reward.palm_near
+    for t in range(1, steps + 1):
+        with torch.no_grad():
+            obs, _, done, _ = env.step(policy(obs))
+        s = env.state()
+        min_tip = torch.where(alive, torch.minimum(min_tip, s["tip_dist"]), min_tip)
+        min_palm = torch.where(alive, torch.minimum(min_palm, s["palm_dist"]), min_palm)
+        highest = torch.where(alive, torch.maximum(highest, s["height"]), highest)
+        near_steps += (alive & ((s["tip_dist"] < near_tip) | (s["palm_dist"] < near_palm))).float()
+        if t == pose_step:
+            pose = (s["palm"] - s["object_point"], palm_normals(env)[:, 2], alive.clone())
+        alive &= ~done
+    out = {}
+    for h, sl in env.envs_per_hand.items():
+        r = {"min_tip_dist": round(float(min_tip[sl].mean()), 3), "min_palm_dist": round(float(min_palm[sl].mean()), 3),
+             "near_steps": round(float(near_steps[sl].mean()), 1),
+             "highest_height": round(float(highest[sl].mean()), 3),
+             "highest_height_best": round(float(highest[sl].max()), 3)}
+        if pose is not None and bool(pose[2][sl].any()):
+            m = pose[2][sl]
+            r["palm_offset_at_pose_step"] = [round(float(x), 3) for x in pose[0][sl][m].mean(0)]
+            r["palm_normal_z_at_pose_step"] = round(float(pose[1][sl][m].mean()), 3)
+        out[h] = r
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_rollout_args(p, envs_per_hand=8)
+    p.add_argument("--pose-step", type=int, default=100, help="the step at which the palm pose is reported")
+    p.add_argument("--from-start-states", action="store_true", help="start from the captured start states")
+    args = p.parse_args(argv)
+    t0 = time.time()
+    if not 1 <= args.pose_step <= args.steps:
+        p.error(f"--pose-step {args.pose_step} must be in [1, --steps {args.steps}]")
+    ckpt, hands, env, policy = rollout_inputs(p, args, start_state_fraction=1.0 if args.from_start_states else 0.0)
+    per_hand = rollout_approach(env, policy, args.steps, args.pose_step)
+    return report_per_hand("approach_report", args, ckpt, env, hands, per_hand, t0, pose_step=args.pose_step,
+                           from_start_states=args.from_start_states)
+
+
+if __name__ == "__main__":
+    main()
