@@ -17,6 +17,7 @@ import torch
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv
+from crossdex.envs.rewards import near_object
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 
 
@@ -39,7 +40,6 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[
     pose = None
     env.reset(torch.arange(n, device=env.device))
     obs = env.get_observations()
-    near_tip, near_palm = env.cfg.reward.tip_near, env.cfg.reward.palm_near
     for t in range(1, steps + 1):
         with torch.no_grad():
             obs, _, done, _ = env.step(policy(obs))
@@ -47,7 +47,7 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[
         min_tip = torch.where(alive, torch.minimum(min_tip, s["tip_dist"]), min_tip)
         min_palm = torch.where(alive, torch.minimum(min_palm, s["palm_dist"]), min_palm)
         highest = torch.where(alive, torch.maximum(highest, s["height"]), highest)
-        near_steps += (alive & ((s["tip_dist"] < near_tip) | (s["palm_dist"] < near_palm))).float()
+        near_steps += (alive & near_object(s["tip_dist"], s["palm_dist"], env.cfg.reward)).float()
         if t == pose_step:
             pose = (s["palm"] - s["object_point"], palm_normals(env)[:, 2], alive.clone())
         alive &= ~done

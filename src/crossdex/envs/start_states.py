@@ -96,13 +96,16 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
 STAGES: dict[str, tuple[int, bool]] = {"pregrasp": (1, False), "grasp": (2, True)}
 
 
+def check_stages(stages: tuple[str, ...]) -> tuple[str, ...]:
+    """``stages`` if it names one or more of :data:`STAGES`, else a ValueError naming the valid ones."""
+    if not stages or any(s not in STAGES for s in stages):
+        raise ValueError(f"stages {','.join(stages)!r}: choose from {', '.join(STAGES)} (comma-separated)")
+    return stages
+
+
 def parse_stages(text: str) -> tuple[str, ...]:
     """``--stages``: comma-separated names of :data:`STAGES`."""
-    stages = tuple(s.strip() for s in text.split(",") if s.strip())
-    bad = [s for s in stages if s not in STAGES]
-    if bad or not stages:
-        raise ValueError(f"stages {text!r}: choose from {', '.join(STAGES)} (comma-separated)")
-    return stages
+    return check_stages(tuple(s.strip() for s in text.split(",") if s.strip()))
 
 
 def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
@@ -114,8 +117,7 @@ def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: 
     reset noise); ``rounds`` repeats the capture from fresh resets."""
     from crossdex.envs.scripted_grasp import scripted_actions
 
-    ends = {sum(steps for *_, steps in script.plan[:STAGES[s][0] + 1]): STAGES[s][1]
-            for s in parse_stages(",".join(stages))}
+    ends = {sum(steps for *_, steps in script.plan[:STAGES[s][0] + 1]): STAGES[s][1] for s in check_stages(stages)}
     rest = env.scene.table_top
     kept: list[list[dict[str, torch.Tensor]]] = [[] for _ in env.groups]
     for _ in range(rounds):

@@ -49,16 +49,16 @@ def rollout_inputs(p: argparse.ArgumentParser, args: argparse.Namespace, **env_k
     return ckpt, hands, env, policy_from_checkpoint(ckpt, env, args.device)
 
 
-def report_per_hand(kind: str, p_args: argparse.Namespace, ckpt: dict, env: GraspEnv, hands: list[str],
+def report_per_hand(kind: str, args: argparse.Namespace, ckpt: dict, env: GraspEnv, hands: list[str],
                     per_hand: dict[str, dict], t0: float, **config: Any) -> dict:
     """Print ``per_hand``, write it as a ``kind`` result (object, iteration, per-hand figures; the rollout options
     and ``config`` as its config) and return the metrics."""
     for h, r in per_hand.items():
         print(f"{h:>8}: {r}")
     metrics = {"object": env.cfg.objects[0], "iteration": int(ckpt.get("iter", -1)), "per_hand": per_hand}
-    cfg = {"ckpt": str(p_args.ckpt), "hands": hands, "envs_per_hand": p_args.envs_per_hand, "steps": p_args.steps,
-           "seed": p_args.seed, **config}
-    path = write_result(kind, env.cfg.objects[0], metrics, cfg, device=p_args.device, wall_s=time.time() - t0,
-                        out_dir=p_args.results_dir)
+    cfg = {"ckpt": str(args.ckpt), "hands": hands, "envs_per_hand": args.envs_per_hand, "steps": args.steps,
+           "seed": args.seed, **config}
+    path = write_result(kind, env.cfg.objects[0], metrics, cfg, device=args.device, wall_s=time.time() - t0,
+                        out_dir=args.results_dir)
     print(f"result: {path}")
     return metrics
