@@ -13,6 +13,7 @@ import torch
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.rewards import RewardCfg
 from crossdex.errors import ConfigError
+from crossdex.scene.config import load_scene_cfg
 
 NUM_ENVS = 16
 
@@ -308,3 +309,23 @@ def test_object_scale_randomization_sizes_each_worlds_object_its_mass_and_its_cl
         torch.testing.assert_close(com_height, g.obj_com_local[:, 2], atol=0.004, rtol=0)
     with pytest.raises(ConfigError, match="object scales"):
         load_env_cfg(object_scales=[1.0, -0.5])
+
+
+def test_buffer_monitor_counts_dropped_contacts_and_reports_peak_usage():
+    env = shared_env()
+    for a in random_actions(env, 3, 3):
+        log = env.step(a)[3]["log"]
+        assert float(log["Env/buffer_overflow"]) == 0.0  # the default buffers hold every world's contacts
+        assert 0.0 <= float(log["Env/solver_limit"]) <= 1.0
+    report = env.buffers.report()
+    assert set(report) == {h.name for h in env.hands}
+    for usage in report.values():
+        # the box rests on the table in every world: several contacts each, well inside the buffers
+        assert usage["peak_contacts_per_world"] >= 1.0 and 0 < usage["peak_contacts_of_naconmax"] < 1.0
+        assert 0 < usage["peak_constraints_one_world"] <= env.scene.njmax
+    tiny = GraspEnv(load_env_cfg(num_envs=4, hands=["allegro"], objects=["box"], allow_standin_retarget=True,
+                                 device="cpu"), scene=load_scene_cfg(nconmax=1))
+    dropped = sum(float(tiny.step(torch.zeros(4, tiny.num_actions))[3]["log"]["Env/buffer_overflow"])
+                  for _ in range(3))
+    assert dropped > 0  # one contact per world cannot hold a box on a table: every step reports it
+    assert tiny.buffers.report()["allegro"]["peak_contacts_of_naconmax"] > 1.0  # detected, not all kept

@@ -60,13 +60,14 @@ def bench(num_envs: int, args: argparse.Namespace, scene: dict) -> dict:
     for i in standin:  # measure the cost of a real network even where none is trained yet
         env.retargeters[i] = random_net(env.groups[i].num_dof, env.device)
     actions = torch.rand(args.steps, num_envs, env.num_actions, device=env.device) * 2 - 1
+    overflow = torch.zeros((), device=env.device)  # world-steps that dropped contacts or constraints
     with torch.no_grad():
         for t in range(args.warmup):  # JIT, graph capture
             env.step(actions[t % args.steps])
         sync(env)
         t0 = time.perf_counter()
         for t in range(args.steps):
-            env.step(actions[t])
+            overflow += env.step(actions[t])[3]["log"]["Env/buffer_overflow"]
         sync(env)
         env_time = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -90,6 +91,8 @@ def bench(num_envs: int, args: argparse.Namespace, scene: dict) -> dict:
         "env_over_physics": round(physics_time / env_time, 3),
         "gpu_mem_gib": gpu_memory_gib(args.device),
         "random_retarget_nets": [env.hands[i].name for i in standin],
+        "buffer_overflow_world_steps": int(overflow),
+        "buffers": env.buffers.report(),  # peak usage under random actions (grasps make more contacts)
     }
     config = {"steps": args.steps, "warmup": args.warmup, "nconmax": env.scene.nconmax, "njmax": env.scene.njmax,
               "timestep": env.scene.timestep, "cone": env.scene.cone, "solver_iterations": env.scene.solver_iterations,

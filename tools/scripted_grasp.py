@@ -66,7 +66,8 @@ def main(argv: list[str] | None = None) -> dict:
     metrics = {"object": args.object, "set_backs": list(args.set_backs), "env_set_backs": list(set_backs),
                "action_noise": args.action_noise, "noise_on": args.noise_on, "success_rate": rates, "start_com_z": round(com0, 4),
                "goal_height": goal, "success_steps": env.cfg.success_steps,
-               "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()}}
+               "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()},
+               "buffers": env.buffers.report()}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
               "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
               "copies": args.copies, "action_noise": args.action_noise, "noise_on": args.noise_on, "seed": args.seed,

@@ -8,7 +8,8 @@ Step order (``step``):
    hand's retarget network (or raw), clamped, smoothed with the moving average; written to ``ctrl``;
 2. ``substeps`` physics steps per hand, then kinematics, so poses below match the new ``qpos``;
 3. reward terms, success counter, terminations (success, object fell) and time-outs;
-4. worlds with non-finite or exploding state are reset and counted (``extras["log"]["Env/exploded"]``);
+4. worlds with non-finite or exploding state are reset and counted (``extras["log"]["Env/exploded"]``); worlds
+   whose contact or constraint buffers ran full are counted too (``Env/buffer_overflow``, :class:`BufferMonitor`);
 5. finished envs are reset (state written, kinematics recomputed), then observations are built: the returned
    observations of a finished env are its first of the next episode.
 
@@ -33,6 +34,7 @@ except ImportError:  # pragma: no cover
     VecEnv = object  # type: ignore[misc,assignment]
 
 from crossdex.envs.actions import EigengraspActions, load_retargeter, scale_to_limits, unscale_from_limits
+from crossdex.envs.buffer_monitor import BufferMonitor
 from crossdex.envs.config import GraspEnvCfg
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
@@ -106,6 +108,7 @@ class GraspEnv(VecEnv):
                                                                       "r_fall")}
         self.point_ids = torch.zeros(n, cfg.num_points, dtype=torch.long, device=dev)
         self.common_step = 0
+        self.buffers = BufferMonitor(self.groups)
         # Share of resets that start from a captured grasp (cfg.start_state_fraction; evaluations set it to 0).
         self.start_state_fraction = cfg.start_state_fraction
         self.start_states: list[StartStates] | None = None
@@ -221,6 +224,7 @@ class GraspEnv(VecEnv):
                 g.sim.step(join=False)
             for g in self.groups:
                 g.sim.join()
+            buffer_log = self.buffers.update()
             self.episode_length_buf += 1
             self.common_step += 1
             s = self.state()
@@ -241,7 +245,8 @@ class GraspEnv(VecEnv):
             for k, v in terms.items():
                 self.episode_sums[k].add_(torch.nan_to_num(v))
             fell = fell & ~exploded
-            extras = {"time_outs": time_out & ~terminated, "log": self._log(done, success, fell, terms, exploded)}
+            extras = {"time_outs": time_out & ~terminated,
+                      "log": {**self._log(done, success, fell, terms, exploded), **buffer_log}}
             extras["success"], extras["fell"] = success, fell
             done_ids = done.nonzero(as_tuple=False).squeeze(-1)
             if len(done_ids):

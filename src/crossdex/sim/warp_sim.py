@@ -2,7 +2,9 @@
 
 ``step()`` advances every world by ``substeps`` physics steps and refreshes kinematics. On CUDA the substep
 loop is captured once into a CUDA graph and replayed; on the CPU (``device="cpu"``) it runs eagerly. Buffers are sized
-per world explicitly (``nconmax``, ``njmax``): MuJoCo Warp ignores the XML ``<size>``.
+per world explicitly (``nconmax``, ``njmax``): MuJoCo Warp ignores the XML ``<size>``. A buffer that runs full
+drops contacts or constraints silently apart from a printed warning; :meth:`take_overflow` and :meth:`buffer_usage`
+let the env count such worlds and report how full the buffers got.
 """
 
 from __future__ import annotations
@@ -15,6 +17,13 @@ import warp as wp
 
 
 _STREAMS: dict[int, torch.cuda.Stream] = {}
+
+# Bits of MuJoCo Warp's per-world ``Data.overflow``: a full buffer (contacts or constraints were dropped) versus a
+# solver that stopped at its iteration limit (the step is still valid, only less converged).
+BUFFER_OVERFLOW = int(mjw.OverflowType.NEFC | mjw.OverflowType.NJMAX_NNZ | mjw.OverflowType.BROADPHASE
+                      | mjw.OverflowType.NARROWPHASE | mjw.OverflowType.CCD | mjw.OverflowType.EPA_HORIZON
+                      | mjw.OverflowType.CONTACT_MATCH | mjw.OverflowType.NVMAX)
+SOLVER_LIMIT = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 
 
 def shared_cuda_stream(ordinal: int) -> torch.cuda.Stream:
@@ -37,6 +46,8 @@ class WarpSim:
         self.torch_device = torch.device("cpu" if self.wp_device.is_cpu else f"cuda:{self.wp_device.ordinal}")
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mjm, batch_sizes=batch_sizes)
+            # Solver limits are counted (take_overflow), not printed: on a GPU they print once per world and step.
+            self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~SOLVER_LIMIT
             self.data = mjw.put_data(mjm, mujoco.MjData(mjm), nworld=nworld, nconmax=nconmax, njmax=njmax)
         self._graphs: dict[str, object] = {}
         self._stream = self._torch_stream = None
@@ -74,6 +85,27 @@ class WarpSim:
     def view(self, array: wp.array) -> torch.Tensor:
         """A zero-copy torch view of a Warp array (writes go straight to the simulator)."""
         return wp.to_torch(array)
+
+    def take_overflow(self) -> torch.Tensor:
+        """The per-world overflow bits (``BUFFER_OVERFLOW`` / ``SOLVER_LIMIT``) since the last call, then cleared.
+
+        MuJoCo Warp only ever sets these bits (``reset_data`` clears them), so clearing them here makes each call
+        report the steps in between.
+        """
+        view = self.view(self.data.overflow)
+        bits = view.clone()
+        view.zero_()
+        return bits
+
+    def buffer_usage(self) -> dict[str, torch.Tensor]:
+        """How full the contact and constraint buffers are now: ``contacts`` (all worlds together, out of
+        ``naconmax``) and ``max_constraints`` (the fullest world, out of ``njmax``); device tensors, no sync."""
+        return {"contacts": self.view(self.data.nacon)[0], "max_constraints": self.view(self.data.nefc).max()}
+
+    @property
+    def capacity(self) -> dict[str, int]:
+        """The sizes :meth:`buffer_usage` is measured against."""
+        return {"naconmax": int(self.data.naconmax), "njmax": int(self.data.njmax)}
 
     def write_model_fields(self, fields: dict[str, np.ndarray]) -> None:
         """Copy per-world values ``(nworld, ...)`` into batched model fields, in place (graphs stay valid).
