@@ -31,7 +31,7 @@ timeout ${HARD:-520} python3 -m crossdex.rl.train_teacher --object $OBJ --envs $
 rc=$?
 LOG=$HOME/train-$NAME-$start.log
 echo "[$NAME] train rc=$rc wall=$(( $(date +%s) - start )) s"
-grep -E "Learning iteration|Success/|Episode_Reward/r_(height|fall)|Mean reward|Total timesteps|Computation" $LOG | tail -${LINES_SHOWN:-24} | sed "s/^/[$NAME] /"
+grep -E "Learning iteration|Success/|Episode_Reward/r_(height|fall)|Env/(buffer_overflow|solver_limit)|Mean reward|Total timesteps|Computation" $LOG | tail -${LINES_SHOWN:-24} | sed "s/^/[$NAME] /"
 grep -E "Error|Traceback|^success:|^result:|resumed" $LOG | tail -12 | sed "s/^/[$NAME] /"
 CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
 if [ -n "$CK" ]; then
