@@ -136,3 +136,17 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
         r = report["per_hand"][hand]
         assert r["min_palm_dist"] <= 0.15 and r["near_steps"] >= 1 and r["highest_height"] >= 0.29
         assert r["palm_normal_z_at_pose_step"] < -0.5  # the scripted grasp holds the palm facing down
+
+
+def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import approach_report
+
+    from crossdex.envs.scripted_grasp import power_grasp_actions
+
+    env = box_env(2 * len(HANDS))
+    acts = power_grasp_actions(env)
+    for name, expected in (("open", 0.0), ("closed", 1.0)):
+        for i, g in enumerate(env.groups):
+            g.qpos[:, g.hand_qadr[g.driven_idx]] = env.hand_targets(i, g, acts[name][None])[0]
+        assert torch.allclose(approach_report.hand_closure(env), torch.full((env.num_envs,), expected), atol=1e-4)

@@ -1,7 +1,9 @@
 """How far does a policy get towards a grasp? Runs a checkpoint deterministically from the rest pose (or from the
 captured start states) and reports per hand: how close the fingertips and the palm came to the object, for how
-many steps they were "near" (the reward's r_height condition), how high the object went, and where the palm was
-at ``--pose-step`` (offset from the object's centre, world frame, and the palm normal's z: -1 is facing down).
+many steps they were "near" (the reward's r_height condition), how high the object went, where the palm was
+at ``--pose-step`` (offset from the object's centre, world frame, and the palm normal's z: -1 is facing down) and
+how far the fingers had closed (the actuated joints projected on the scripted grasp's open -> closed motion:
+0 open, 1 the closed power grasp; its mean while near and its highest).
 
     python tools/approach_report.py --ckpt runs/<run>/model_<iter>.pt --envs-per-hand 8 --steps 300
 
@@ -18,6 +20,7 @@ import torch
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv
 from crossdex.envs.rewards import near_object
+from crossdex.envs.scripted_grasp import power_grasp_actions
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 
 
@@ -30,12 +33,26 @@ def palm_normals(env: GraspEnv) -> torch.Tensor:
     return torch.cat(out)
 
 
+def hand_closure(env: GraspEnv) -> torch.Tensor:
+    """How far each env's fingers have closed: the actuated hand joints projected on the line from the open to the
+    closed power grasp (first eigengrasp at its min / max, through the hand's retarget network), (num_envs,)."""
+    acts = {k: v.to(env.device)[None] for k, v in power_grasp_actions(env).items()}
+    out = []
+    for i, g in enumerate(env.groups):
+        q_open, q_closed = env.hand_targets(i, g, acts["open"])[0], env.hand_targets(i, g, acts["closed"])[0]
+        q = g.qpos[:, g.hand_qadr][:, g.driven_idx]
+        axis = q_closed - q_open
+        out.append((q - q_open) @ axis / axis.dot(axis).clamp_min(1e-9))
+    return torch.cat(out)
+
+
 def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[str, dict]:
     """Per hand, the approach statistics of one deterministic rollout of ``steps`` control steps."""
     n = env.num_envs
     min_tip = torch.full((n,), float("inf"), device=env.device)
     min_palm, highest = min_tip.clone(), torch.zeros(n, device=env.device)
-    near_steps = torch.zeros(n, device=env.device)
+    near_steps, closure_near = torch.zeros(n, device=env.device), torch.zeros(n, device=env.device)
+    max_closure = torch.full((n,), -float("inf"), device=env.device)
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     pose = None
     env.reset(torch.arange(n, device=env.device))
@@ -47,20 +64,29 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[
         min_tip = torch.where(alive, torch.minimum(min_tip, s["tip_dist"]), min_tip)
         min_palm = torch.where(alive, torch.minimum(min_palm, s["palm_dist"]), min_palm)
         highest = torch.where(alive, torch.maximum(highest, s["height"]), highest)
-        near_steps += (alive & near_object(s["tip_dist"], s["palm_dist"], env.cfg.reward)).float()
+        near = (alive & near_object(s["tip_dist"], s["palm_dist"], env.cfg.reward)).float()
+        closure = hand_closure(env)
+        near_steps += near
+        closure_near += near * closure
+        max_closure = torch.where(alive, torch.maximum(max_closure, closure), max_closure)
         if t == pose_step:
-            pose = (s["palm"] - s["object_point"], palm_normals(env)[:, 2], alive.clone())
+            pose = (s["palm"] - s["object_point"], palm_normals(env)[:, 2], closure, alive.clone())
         alive &= ~done
     out = {}
     for h, sl in env.envs_per_hand.items():
         r = {"min_tip_dist": round(float(min_tip[sl].mean()), 3), "min_palm_dist": round(float(min_palm[sl].mean()), 3),
              "near_steps": round(float(near_steps[sl].mean()), 1),
              "highest_height": round(float(highest[sl].mean()), 3),
-             "highest_height_best": round(float(highest[sl].max()), 3)}
-        if pose is not None and bool(pose[2][sl].any()):
-            m = pose[2][sl]
+             "highest_height_best": round(float(highest[sl].max()), 3),
+             "max_closure": round(float(max_closure[sl].mean()), 3)}
+        if bool((near_steps[sl] > 0).any()):
+            m = near_steps[sl] > 0
+            r["mean_closure_while_near"] = round(float((closure_near[sl][m] / near_steps[sl][m]).mean()), 3)
+        if pose is not None and bool(pose[3][sl].any()):
+            m = pose[3][sl]
             r["palm_offset_at_pose_step"] = [round(float(x), 3) for x in pose[0][sl][m].mean(0)]
             r["palm_normal_z_at_pose_step"] = round(float(pose[1][sl][m].mean()), 3)
+            r["closure_at_pose_step"] = round(float(pose[2][sl][m].mean()), 3)
         out[h] = r
     return out
 

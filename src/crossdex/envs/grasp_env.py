@@ -197,7 +197,9 @@ class GraspEnv(VecEnv):
         return self._obs
 
     # ----------------------------------------------------------------------------------------- actions
-    def _hand_targets(self, i: int, g: HandGroup, a_hand: torch.Tensor) -> torch.Tensor:
+    def hand_targets(self, i: int, g: HandGroup, a_hand: torch.Tensor) -> torch.Tensor:
+        """Joint targets of hand group ``i``'s actuated joints (``g.driven_idx`` order) for normalised hand actions
+        ``a_hand`` (n, k or the raw width), before smoothing."""
         if self.cfg.action_mode == "eigengrasp":
             q = self.retargeters[i](self.eigen.pose(a_hand))
         else:
@@ -210,7 +212,7 @@ class GraspEnv(VecEnv):
         for i, g in enumerate(self.groups):
             a = actions[self.slices[i]]
             arm = scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi)
-            new = torch.cat([arm, self._hand_targets(i, g, a[:, NUM_ARM:])], dim=-1)
+            new = torch.cat([arm, self.hand_targets(i, g, a[:, NUM_ARM:])], dim=-1)
             self.targets[i].copy_(alpha * new + (1.0 - alpha) * self.targets[i])
             g.ctrl.copy_(self.targets[i])
 
