@@ -150,3 +150,23 @@ def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
         for i, g in enumerate(env.groups):
             g.qpos[:, g.hand_qadr[g.driven_idx]] = env.hand_targets(i, g, acts[name][None])[0]
         assert torch.allclose(approach_report.hand_closure(env), torch.full((env.num_envs,), expected), atol=1e-4)
+
+
+def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import approach_report
+    import mujoco
+
+    from crossdex.envs.actions import scale_to_limits
+
+    env = box_env(len(HANDS))
+    rise = torch.tensor([0.10, 0.05])
+    arm = approach_report.lift_targets(env, rise)
+    for i, g in enumerate(env.groups):
+        d = mujoco.MjData(g.mjm)
+        d.qpos[:] = g.qpos[0].numpy()
+        mujoco.mj_kinematics(g.mjm, d)
+        before = d.site_xpos[g.palm_site].copy()
+        d.qpos[g.arm_qadr.numpy()] = scale_to_limits(arm[env.slices[i].start], g.arm_lo, g.arm_hi).numpy()
+        mujoco.mj_kinematics(g.mjm, d)
+        np.testing.assert_allclose(d.site_xpos[g.palm_site] - before, [0.0, 0.0, float(rise[i])], atol=0.01)  # damped IK: within 1 cm

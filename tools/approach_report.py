@@ -5,6 +5,10 @@ at ``--pose-step`` (offset from the object's centre, world frame, and the palm n
 how far the fingers had closed (the actuated joints projected on the scripted grasp's open -> closed motion:
 0 open, 1 the closed power grasp; its mean while near and its highest).
 
+``--script-finish STEP`` asks whether the policy's own approach is graspable: from control step STEP the script
+takes over each env where the policy left it, closes the hand (the power grasp, the arm held) and lifts the palm
+straight up by the height the object still needs, and the report adds each hand's success and highest H.
+
     python tools/approach_report.py --ckpt runs/<run>/model_<iter>.pt --envs-per-hand 8 --steps 300
 
 Each env is followed until its first episode ends. Writes ``docs/results/approach_report-<object>-<date>.json``.
@@ -15,12 +19,19 @@ from __future__ import annotations
 import argparse
 import time
 
+import mujoco
+import numpy as np
 import torch
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv
 from crossdex.envs.rewards import near_object
+from crossdex.envs.actions import unscale_from_limits
+from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.scripted_grasp import power_grasp_actions
+from crossdex.scene.ik import reach
+
+CLOSE_STEPS, LIFT_STEPS = 40, 120  # the scripted finish: close with the arm held, then lift over half, then hold
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 
 
@@ -46,8 +57,52 @@ def hand_closure(env: GraspEnv) -> torch.Tensor:
     return torch.cat(out)
 
 
-def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[str, dict]:
-    """Per hand, the approach statistics of one deterministic rollout of ``steps`` control steps."""
+def lift_targets(env: GraspEnv, rise: torch.Tensor) -> torch.Tensor:
+    """Normalised arm actions that raise each env's palm by ``rise`` (m) with its orientation kept (IK from each
+    env's current joint positions), (num_envs, 6)."""
+    out = torch.zeros(env.num_envs, NUM_ARM)
+    for i, g in enumerate(env.groups):
+        m, d = g.mjm, mujoco.MjData(g.mjm)
+        normal = np.asarray(g.hand.retarget.palm_normal)
+        for j in range(g.num_envs):
+            d.qpos[:] = g.qpos[j].cpu().numpy()
+            mujoco.mj_kinematics(m, d)
+            target = d.site_xpos[g.palm_site] + [0.0, 0.0, float(rise[env.slices[i].start + j])]
+            facing = d.site_xmat[g.palm_site].reshape(3, 3) @ normal
+            reach(m, d, g.info.palm_site, target, axis=normal, axis_target=facing)
+            q = torch.tensor(d.qpos[g.arm_qadr.cpu().numpy()], dtype=torch.float32)
+            out[env.slices[i].start + j] = unscale_from_limits(q, g.arm_lo.cpu(), g.arm_hi.cpu())
+    return out.clamp(-1, 1).to(env.device)
+
+
+class ScriptedFinish:
+    """From ``step`` on, the actions of every env: close the hand where the policy left it, then lift."""
+
+    def __init__(self, env: GraspEnv, step: int):
+        self.env, self.step = env, step
+        self.closed = power_grasp_actions(env)["closed"].to(env.device)
+        self.hold = self.lift = None
+
+    def actions(self, t: int, policy_actions: torch.Tensor) -> torch.Tensor:
+        env = self.env
+        if t <= self.step:
+            return policy_actions
+        if self.hold is None:  # the arm's current (smoothed) targets, and the lift from there
+            self.hold = torch.cat([unscale_from_limits(env.targets[i][:, :NUM_ARM], g.arm_lo, g.arm_hi)
+                                   for i, g in enumerate(env.groups)]).clamp(-1, 1)
+            self.lift = lift_targets(env, (env.cfg.reward.goal_height - env.state()["height"]).clamp_min(0.0))
+        a = torch.zeros_like(policy_actions)
+        a[:, NUM_ARM:] = self.closed
+        k = t - self.step - CLOSE_STEPS
+        w = 0.0 if k <= 0 else min(1.0, 2.0 * k / LIFT_STEPS)
+        a[:, :NUM_ARM] = (1 - w) * self.hold + w * self.lift
+        return a
+
+
+def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_step: int | None = None
+                     ) -> dict[str, dict]:
+    """Per hand, the approach statistics of one deterministic rollout of ``steps`` control steps (with
+    ``finish_step``: the script finishes from there, and success and the highest H after it are added)."""
     n = env.num_envs
     min_tip = torch.full((n,), float("inf"), device=env.device)
     min_palm, highest = min_tip.clone(), torch.zeros(n, device=env.device)
@@ -55,12 +110,22 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[
     max_closure = torch.full((n,), -float("inf"), device=env.device)
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     pose = None
+    succeeded, finish_highest = torch.zeros(n, dtype=torch.bool, device=env.device), torch.zeros(n, device=env.device)
+    finish = ScriptedFinish(env, finish_step) if finish_step is not None else None
     env.reset(torch.arange(n, device=env.device))
     obs = env.get_observations()
     for t in range(1, steps + 1):
         with torch.no_grad():
-            obs, _, done, _ = env.step(policy(obs))
+            actions = policy(obs)
+            if finish is not None:
+                actions = finish.actions(t, actions)
+            height_before = env.state()["height"]
+            obs, _, done, extras = env.step(actions)
         s = env.state()
+        if finish is not None and t > finish_step:
+            reached = torch.where(done, height_before, s["height"])  # a finished env's state is already reset
+            finish_highest = torch.where(alive, torch.maximum(finish_highest, reached), finish_highest)
+            succeeded |= alive & extras["success"]
         min_tip = torch.where(alive, torch.minimum(min_tip, s["tip_dist"]), min_tip)
         min_palm = torch.where(alive, torch.minimum(min_palm, s["palm_dist"]), min_palm)
         highest = torch.where(alive, torch.maximum(highest, s["height"]), highest)
@@ -87,6 +152,10 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int) -> dict[
             r["palm_offset_at_pose_step"] = [round(float(x), 3) for x in pose[0][sl][m].mean(0)]
             r["palm_normal_z_at_pose_step"] = round(float(pose[1][sl][m].mean()), 3)
             r["closure_at_pose_step"] = round(float(pose[2][sl][m].mean()), 3)
+        if finish is not None:
+            r["finish_success"] = round(float(succeeded[sl].float().mean()), 3)
+            r["finish_highest_height"] = round(float(finish_highest[sl].mean()), 3)
+            r["finish_highest_height_best"] = round(float(finish_highest[sl].max()), 3)
         out[h] = r
     return out
 
@@ -96,14 +165,21 @@ def main(argv: list[str] | None = None) -> dict:
     add_rollout_args(p, envs_per_hand=8)
     p.add_argument("--pose-step", type=int, default=100, help="the step at which the palm pose is reported")
     p.add_argument("--from-start-states", action="store_true", help="start from the captured start states")
+    p.add_argument("--script-finish", type=int, default=None, metavar="STEP",
+                   help="from this step the script closes the hand where the policy left it and lifts")
     args = p.parse_args(argv)
     t0 = time.time()
     if not 1 <= args.pose_step <= args.steps:
         p.error(f"--pose-step {args.pose_step} must be in [1, --steps {args.steps}]")
+    if args.script_finish is not None and not 0 <= args.script_finish <= args.steps - CLOSE_STEPS - LIFT_STEPS:
+        p.error(f"--script-finish {args.script_finish} must be in [0, --steps - {CLOSE_STEPS + LIFT_STEPS} = "
+                f"{args.steps - CLOSE_STEPS - LIFT_STEPS}] so the close and the lift fit in")
     ckpt, hands, env, policy = rollout_inputs(p, args, start_state_fraction=1.0 if args.from_start_states else 0.0)
-    per_hand = rollout_approach(env, policy, args.steps, args.pose_step)
+    per_hand = rollout_approach(env, policy, args.steps, args.pose_step, args.script_finish)
     return report_per_hand("approach_report", args, ckpt, env, hands, per_hand, t0, pose_step=args.pose_step,
-                           from_start_states=args.from_start_states)
+                           from_start_states=args.from_start_states, script_finish=args.script_finish,
+                           finish_phases={"close_steps": CLOSE_STEPS, "lift_steps": LIFT_STEPS},
+                           success_steps=int(env.success_steps))
 
 
 if __name__ == "__main__":
