@@ -44,9 +44,9 @@ fall-report: $(STAMP)   # where and how a checkpoint's objects fall off the tabl
 	@test -n "$(CKPT)" || (echo "make fall-report needs CKPT=path/to/model_<iter>.pt" && exit 2)
 	$(BIN)/python tools/fall_report.py --ckpt $(CKPT) --device $(DEVICE)
 
-approach-report: $(STAMP)   # how close a checkpoint's hands get to the object from the rest pose, and where they hover
+approach-report: $(STAMP)   # how close a checkpoint's hands get to the object from the rest pose, where they hover; FINISH=step: scripted close+lift from there
 	@test -n "$(CKPT)" || (echo "make approach-report needs CKPT=path/to/model_<iter>.pt" && exit 2)
-	$(BIN)/python tools/approach_report.py --ckpt $(CKPT) --device $(DEVICE)
+	$(BIN)/python tools/approach_report.py --ckpt $(CKPT) --device $(DEVICE) $(if $(FINISH),--script-finish $(FINISH))
 
 assets: $(STAMP)
 	$(BIN)/python tools/build_objects.py --objects $(OBJS) --jobs $(JOBS)
