@@ -170,3 +170,13 @@ def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
         d.qpos[g.arm_qadr.numpy()] = scale_to_limits(arm[env.slices[i].start], g.arm_lo, g.arm_hi).numpy()
         mujoco.mj_kinematics(g.mjm, d)
         np.testing.assert_allclose(d.site_xpos[g.palm_site] - before, [0.0, 0.0, float(rise[i])], atol=0.01)  # damped IK: within 1 cm
+
+
+def test_scripted_finish_that_does_not_fit_the_rollout_is_refused(capsys):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import approach_report
+
+    with pytest.raises(SystemExit) as exc:
+        approach_report.main(["--ckpt", "unused.pt", "--steps", "200", "--script-finish", "100"])
+    assert exc.value.code == 2
+    assert "--script-finish 100 must be in [0, --steps - 160 = 40]" in capsys.readouterr().err
