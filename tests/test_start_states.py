@@ -18,6 +18,14 @@ HANDS = ["shadow", "allegro"]
 SET_BACKS = (0.04, 0.05)
 
 
+def approach_report_tool():
+    """``tools/approach_report.py`` as a module (tools/ is not a package)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import approach_report
+
+    return approach_report
+
+
 def box_env(num_envs: int, **overrides) -> GraspEnv:
     return GraspEnv(load_env_cfg(num_envs=num_envs, hands=HANDS, objects=["box"], device="cpu",
                                  allow_standin_retarget=True, **overrides))
@@ -126,8 +134,7 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
     assert {h: banks[h]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
     assert all(len(banks[h]["sha256"]) == 16 for h in HANDS)
     # The approach report from the captured states: every palm starts near the object, so it was near at once.
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    import approach_report
+    approach_report = approach_report_tool()
 
     report = approach_report.main(["--ckpt", str(ckpt), "--envs-per-hand", "2", "--steps", "6", "--pose-step", "3",
                                    "--device", "cpu", "--from-start-states", "--allow-standin-retarget",
@@ -139,8 +146,7 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
 
 
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    import approach_report
+    approach_report = approach_report_tool()
 
     from crossdex.envs.scripted_grasp import power_grasp_actions
 
@@ -149,12 +155,12 @@ def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
     for name, expected in (("open", 0.0), ("closed", 1.0)):
         for i, g in enumerate(env.groups):
             g.qpos[:, g.hand_qadr[g.driven_idx]] = env.hand_targets(i, g, acts[name][None])[0]
-        assert torch.allclose(approach_report.hand_closure(env), torch.full((env.num_envs,), expected), atol=1e-4)
+        closure = approach_report.hand_closure(env, approach_report.closure_lines(env))
+        assert torch.allclose(closure, torch.full((env.num_envs,), expected), atol=1e-4)
 
 
 def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    import approach_report
+    approach_report = approach_report_tool()
     import mujoco
 
     from crossdex.envs.actions import scale_to_limits
@@ -169,12 +175,12 @@ def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
         before = d.site_xpos[g.palm_site].copy()
         d.qpos[g.arm_qadr.numpy()] = scale_to_limits(arm[env.slices[i].start], g.arm_lo, g.arm_hi).numpy()
         mujoco.mj_kinematics(g.mjm, d)
-        np.testing.assert_allclose(d.site_xpos[g.palm_site] - before, [0.0, 0.0, float(rise[i])], atol=0.01)  # damped IK: within 1 cm
+        # damped IK: within 1 cm
+        np.testing.assert_allclose(d.site_xpos[g.palm_site] - before, [0.0, 0.0, float(rise[i])], atol=0.01)
 
 
 def test_scripted_finish_that_does_not_fit_the_rollout_is_refused(capsys):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    import approach_report
+    approach_report = approach_report_tool()
 
     with pytest.raises(SystemExit) as exc:
         approach_report.main(["--ckpt", "unused.pt", "--steps", "200", "--script-finish", "100"])

@@ -19,20 +19,20 @@ from __future__ import annotations
 import argparse
 import time
 
+import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 import mujoco
 import numpy as np
 import torch
 
-import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv
-from crossdex.envs.rewards import near_object
 from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import NUM_ARM
+from crossdex.envs.rewards import near_object
 from crossdex.envs.scripted_grasp import power_grasp_actions
+from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 from crossdex.scene.ik import reach
 
 CLOSE_STEPS, LIFT_STEPS = 40, 120  # the scripted finish: close with the arm held, then lift over half, then hold
-from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 
 
 def palm_normals(env: GraspEnv) -> torch.Tensor:
@@ -44,15 +44,23 @@ def palm_normals(env: GraspEnv) -> torch.Tensor:
     return torch.cat(out)
 
 
-def hand_closure(env: GraspEnv) -> torch.Tensor:
-    """How far each env's fingers have closed: the actuated hand joints projected on the line from the open to the
-    closed power grasp (first eigengrasp at its min / max, through the hand's retarget network), (num_envs,)."""
+def closure_lines(env: GraspEnv) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """Per hand group, the actuated joints of the open power grasp and the step from it to the closed one (first
+    eigengrasp at its min / max, through the hand's retarget network); constant, so computed once per rollout."""
     acts = {k: v.to(env.device)[None] for k, v in power_grasp_actions(env).items()}
-    out = []
+    lines = []
     for i, g in enumerate(env.groups):
         q_open, q_closed = env.hand_targets(i, g, acts["open"])[0], env.hand_targets(i, g, acts["closed"])[0]
+        lines.append((q_open, q_closed - q_open))
+    return lines
+
+
+def hand_closure(env: GraspEnv, lines: list[tuple[torch.Tensor, torch.Tensor]]) -> torch.Tensor:
+    """How far each env's fingers have closed: the actuated hand joints projected on ``closure_lines`` (0 open,
+    1 the closed power grasp), (num_envs,)."""
+    out = []
+    for g, (q_open, axis) in zip(env.groups, lines):
         q = g.qpos[:, g.hand_qadr][:, g.driven_idx]
-        axis = q_closed - q_open
         out.append((q - q_open) @ axis / axis.dot(axis).clamp_min(1e-9))
     return torch.cat(out)
 
@@ -61,17 +69,19 @@ def lift_targets(env: GraspEnv, rise: torch.Tensor) -> torch.Tensor:
     """Normalised arm actions that raise each env's palm by ``rise`` (m) with its orientation kept (IK from each
     env's current joint positions), (num_envs, 6)."""
     out = torch.zeros(env.num_envs, NUM_ARM)
+    rise = rise.cpu()
     for i, g in enumerate(env.groups):
         m, d = g.mjm, mujoco.MjData(g.mjm)
         normal = np.asarray(g.hand.retarget.palm_normal)
+        qpos, arm_qadr, start = g.qpos.cpu().numpy(), g.arm_qadr.cpu().numpy(), env.slices[i].start
         for j in range(g.num_envs):
-            d.qpos[:] = g.qpos[j].cpu().numpy()
+            d.qpos[:] = qpos[j]
             mujoco.mj_kinematics(m, d)
-            target = d.site_xpos[g.palm_site] + [0.0, 0.0, float(rise[env.slices[i].start + j])]
+            target = d.site_xpos[g.palm_site] + [0.0, 0.0, float(rise[start + j])]
             facing = d.site_xmat[g.palm_site].reshape(3, 3) @ normal
             reach(m, d, g.info.palm_site, target, axis=normal, axis_target=facing)
-            q = torch.tensor(d.qpos[g.arm_qadr.cpu().numpy()], dtype=torch.float32)
-            out[env.slices[i].start + j] = unscale_from_limits(q, g.arm_lo.cpu(), g.arm_hi.cpu())
+            out[start + j] = torch.tensor(d.qpos[arm_qadr], dtype=torch.float32)
+        out[env.slices[i]] = unscale_from_limits(out[env.slices[i]], g.arm_lo.cpu(), g.arm_hi.cpu())
     return out.clamp(-1, 1).to(env.device)
 
 
@@ -112,14 +122,15 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
     pose = None
     succeeded, finish_highest = torch.zeros(n, dtype=torch.bool, device=env.device), torch.zeros(n, device=env.device)
     finish = ScriptedFinish(env, finish_step) if finish_step is not None else None
+    lines = closure_lines(env)
     env.reset(torch.arange(n, device=env.device))
-    obs = env.get_observations()
+    obs, s = env.get_observations(), env.state()
     for t in range(1, steps + 1):
         with torch.no_grad():
             actions = policy(obs)
             if finish is not None:
                 actions = finish.actions(t, actions)
-            height_before = env.state()["height"]
+            height_before = s["height"]
             obs, _, done, extras = env.step(actions)
         s = env.state()
         if finish is not None and t > finish_step:
@@ -130,7 +141,7 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
         min_palm = torch.where(alive, torch.minimum(min_palm, s["palm_dist"]), min_palm)
         highest = torch.where(alive, torch.maximum(highest, s["height"]), highest)
         near = (alive & near_object(s["tip_dist"], s["palm_dist"], env.cfg.reward)).float()
-        closure = hand_closure(env)
+        closure = hand_closure(env, lines)
         near_steps += near
         closure_near += near * closure
         max_closure = torch.where(alive, torch.maximum(max_closure, closure), max_closure)

@@ -49,6 +49,9 @@ class WarpSim:
             # Solver limits are counted (take_overflow), not printed: on a GPU they print once per world and step.
             self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~SOLVER_LIMIT
             self.data = mjw.put_data(mjm, mujoco.MjData(mjm), nworld=nworld, nconmax=nconmax, njmax=njmax)
+        # Read every step by the env's buffer monitor: views made once (like the env's views of qpos, ctrl, ...).
+        self._overflow, self._nacon, self._nefc = (self.view(a) for a in (self.data.overflow, self.data.nacon,
+                                                                          self.data.nefc))
         self._graphs: dict[str, object] = {}
         self._stream = self._torch_stream = None
         if not self.wp_device.is_cpu:
@@ -92,15 +95,14 @@ class WarpSim:
         MuJoCo Warp only ever sets these bits (``reset_data`` clears them), so clearing them here makes each call
         report the steps in between.
         """
-        view = self.view(self.data.overflow)
-        bits = view.clone()
-        view.zero_()
+        bits = self._overflow.clone()
+        self._overflow.zero_()
         return bits
 
     def buffer_usage(self) -> dict[str, torch.Tensor]:
         """How full the contact and constraint buffers are now: ``contacts`` (all worlds together, out of
         ``naconmax``) and ``max_constraints`` (the fullest world, out of ``njmax``); device tensors, no sync."""
-        return {"contacts": self.view(self.data.nacon)[0], "max_constraints": self.view(self.data.nefc).max()}
+        return {"contacts": self._nacon[0], "max_constraints": self._nefc.max()}
 
     @property
     def capacity(self) -> dict[str, int]:
