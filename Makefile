@@ -14,7 +14,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget teacher distill finetune tables eval bench render clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget teacher distill finetune tables eval bench render device-pack clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -88,6 +88,9 @@ bench: $(STAMP)
 
 render: $(STAMP)
 	MUJOCO_GL=egl $(BIN)/python tools/render_hands.py
+
+device-pack:   # everything a GPU-machine session needs (nets, objects, start states, wheels), packed: docs/training.md
+	bash tools/device/prepare.sh
 
 clean:
 	rm -rf .cache .pytest_cache

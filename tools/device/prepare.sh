@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Build, on a bare checkout, everything a GPU-machine session needs, then pack it (tools/device/pack.sh):
+# the virtual environment, the six retarget nets, the objects OBJS, start-state banks for START_OBJS and the staged
+# wheels. Each step is skipped when its output exists, so a second run only packs again.
+# usage: [OBJS="025_mug 031_spoon"] [START_OBJS="025_mug"] bash tools/device/prepare.sh
+# (CPU, 2 cores: about 10 min for the nets, 20 s for the five objects, 5 min per start-state bank, 3 min to pack)
+set -euo pipefail
+cd "$(git rev-parse --show-toplevel)"
+objs="${OBJS:-006_mustard_bottle 025_mug 031_spoon 054_softball 065-j_cups}"
+start_objs="${START_OBJS:-025_mug}"
+cache="${CROSSDEX_CACHE:-.cache}"
+py=.venv/bin/python
+make setup
+missing=$(for h in shadow allegro svh ability leap inspire; do
+  [ -f "$cache/retarget/$h/net-k9-dexpilot.pt" ] || printf '%s,' "$h"; done)
+if [ -n "$missing" ]; then $py -m crossdex.retarget.cli --hand "${missing%,}" --samples 10000 --workers 2 --no-result; fi
+$py tools/build_objects.py --objects "$(echo $objs | tr ' ' ,)" --jobs 1 --out "$(mktemp -d)"
+for o in $start_objs; do
+  [ -f "$cache/start_states/$o/ability.npz" ] || $py tools/capture_start_states.py --object "$o" \
+    --hands shadow,allegro,svh,ability --copies 4 --rounds 3 --stages pregrasp,grasp --device cpu
+done
+ls .devwheels/p*/part.* > /dev/null 2>&1 || bash ../shared/device/stage-wheels.sh > /dev/null
+bash tools/device/pack.sh "$objs"
