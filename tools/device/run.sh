@@ -14,9 +14,10 @@ mkdir -p $HOME/cache && cp -rn $D/cache/. $HOME/cache/
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
 mode=$1; shift
 if [ "$mode" = bench ]; then
-  # line by line into $OUT/bench.log, so a call cut short still brings back what was measured
+  # line by line into $OUT/bench.log (appended: several benches in one call), so a call cut short still brings
+  # back what was measured
   python3 -u tools/bench_env.py --results-dir $OUT/results "$@" 2>&1 | grep --line-buffered -v Warning \
-    | tee $OUT/bench.log | tail -40
+    | tee -a $OUT/bench.log | tail -40
   exit 0
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#
