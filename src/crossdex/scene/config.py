@@ -39,7 +39,7 @@ class SceneCfg:
     arm_collision: bool = False
     hand_collision: str = "mesh"  # mesh: convex hulls of the link meshes; primitive: boxes and capsules fitted
     maxhullvert: int = 32
-    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    friction: tuple[float, float, float] = (2.0, 0.005, 0.0001)  # every colliding geom; MuJoCo takes the larger
     contact_solref: tuple[float, float] = (0.01, 1.0)
     contact_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
     nconmax: int = 96
