@@ -7,8 +7,7 @@
 # usage: bash tools/device/pack.sh [OBJS]     (default: the five ablation objects; build them first:
 #        tools/build_objects.py --objects ycb5, crossdex.retarget.cli --hand all)
 # On the machine: copy x1..xN to ~/stage, one call each, then in a last call carrying .devassets:
-#   cat ~/stage/part.* | python3 -c "import sys,tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz')
-#     .extractall('$HOME/site', filter='fully_trusted')" && bash tools/device/run.sh teacher 025_mug 6 fresh train
+#   LIMIT=580 BENCH=250 bash tools/device/session.sh [train_teacher args]   (it unpacks the parts into ~/site)
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 objs="${1:-006_mustard_bottle 025_mug 031_spoon 054_softball 065-j_cups}"

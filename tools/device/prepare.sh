@@ -8,16 +8,21 @@ set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 objs="${OBJS:-006_mustard_bottle 025_mug 031_spoon 054_softball 065-j_cups}"
 start_objs="${START_OBJS:-025_mug}"
-cache="${CROSSDEX_CACHE:-.cache}"
 py=.venv/bin/python
 make setup
-missing=$(for h in shadow allegro svh ability leap inspire; do
-  [ -f "$cache/retarget/$h/net-k9-dexpilot.pt" ] || printf '%s,' "$h"; done)
-if [ -n "$missing" ]; then $py -m crossdex.retarget.cli --hand "${missing%,}" --samples 10000 --workers 2 --no-result; fi
+# what is missing, by the project's own registry and file names (net_paths, start_states_path)
+missing_nets=$($py -c "from crossdex.hands import resolve_hands; from crossdex.retarget.network import net_paths
+print(','.join(h for h in resolve_hands('all') if not net_paths(h)[0].exists()))")
+if [ -n "$missing_nets" ]; then
+  $py -m crossdex.retarget.cli --hand "$missing_nets" --samples 10000 --workers 2 --no-result
+fi
 $py tools/build_objects.py --objects "$(echo $objs | tr ' ' ,)" --jobs 1 --out "$(mktemp -d)"
 for o in $start_objs; do
-  [ -f "$cache/start_states/$o/ability.npz" ] || $py tools/capture_start_states.py --object "$o" \
-    --hands shadow,allegro,svh,ability --copies 4 --rounds 3 --stages pregrasp,grasp --device cpu
+  if $py -c "import sys; from crossdex.hands import resolve_hands; from crossdex.envs.start_states import \
+start_states_path; sys.exit(any(not start_states_path(sys.argv[1], h).exists() for h in resolve_hands('train')))" "$o"
+  then continue; fi
+  $py tools/capture_start_states.py --object "$o" --hands train --copies 4 --rounds 3 --stages pregrasp,grasp \
+    --device cpu
 done
 ls .devwheels/p*/part.* > /dev/null 2>&1 || bash ../shared/device/stage-wheels.sh > /dev/null
 bash tools/device/pack.sh "$objs"
