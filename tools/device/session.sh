@@ -23,6 +23,7 @@ bench=(bash tools/device/run.sh bench --steps 100 --object "${OBJ:-025_mug}")
 fewer=(substeps=2 "contact_solref=[0.02,1.0]" stream_per_model=true)
 left() { echo $(( $1 - $(elapsed) )); }
 if [ "$(left "${BENCH:-0}")" -gt 60 ]; then
+  mkdir -p $OUT/results  # a bench cut off before its first JSON still leaves its log in the archive
   timeout "$(left "$BENCH")" "${bench[@]}" --envs 8192,16384
   if [ "$(left "$BENCH")" -gt 40 ]; then
     timeout "$(left "$BENCH")" "${bench[@]}" --envs 8192 --variant stream_per_model=true --variant "${fewer[@]}" \
