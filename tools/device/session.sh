@@ -4,8 +4,8 @@
 # usage: LIMIT=580 BENCH=250 [OBJ=025_mug] bash tools/device/session.sh [train_teacher args...]
 #   LIMIT  seconds this call may use in all (a little under the call's limit and the session's device time left)
 #   BENCH  seconds from the start by which the benchmarks must end (0: no benchmark); the default-scene bench at
-#          8192 and 16384 envs runs first, then, time allowing, the variants at 8192 (bench JSONs and log in
-#          $OUT/bench.tgz)
+#          8192 and 16384 envs runs first, then, time allowing, the variants at 8192 and the student group over the
+#          five ablation objects at 8192 and 16384 (bench JSONs and log in $OUT/bench.tgz)
 #   the teacher (fresh, train hands evaluated, 128 episodes, no recording) gets the rest if more than 240 s are left
 # e.g. LIMIT=580 BENCH=250 bash tools/device/session.sh --env "reward={fall_penalty: 10.0}" start_state_fraction=0.5 \
 #        --ppo runner.arm_init_std=0.1
@@ -28,6 +28,10 @@ if [ "$(left "${BENCH:-0}")" -gt 60 ]; then
   if [ "$(left "$BENCH")" -gt 40 ]; then
     timeout "$(left "$BENCH")" "${bench[@]}" --envs 8192 --variant stream_per_model=true --variant "${fewer[@]}" \
       --variant hand_collision=primitive "${fewer[@]}"
+  fi
+  if [ "$(left "$BENCH")" -gt 40 ]; then  # the student's point clouds over the five ablation objects (issue 6)
+    timeout "$(left "$BENCH")" bash tools/device/run.sh bench --steps 100 --student --envs 8192,16384 \
+      --object 006_mustard_bottle,025_mug,031_spoon,054_softball,065-j_cups
   fi
   tar czf $OUT/bench.tgz -C $OUT results bench.log && rm -rf $OUT/results $OUT/bench.log
   echo "bench done: $(elapsed) s"
