@@ -10,6 +10,9 @@ num_eigengrasps: 9                       # k (GRAB eigengrasps; 1, 3, 9, 18, 36,
 retarget_objective: dexpilot             # which trained retarget network to load (cache/retarget/<hand>)
 allow_standin_retarget: false            # true: fall back to a linear stand-in when no network exists (tests)
 action_moving_average: 0.1               # targets = a * new + (1 - a) * previous, arm and hand (official CrossDex: 0.1)
+arm_action: absolute                     # absolute: arm targets scaled to the joint limits (paper); delta: each step
+                                         # adds arm_delta_scale * a to the arm targets (no smoothing; docs/training.md)
+arm_delta_scale: 0.05                    # rad per control step at arm action 1 (arm_action: delta)
 obs_hand_dof: false                      # add hand joint positions, padded to the largest hand (baselines)
 obs_embodiment_label: false              # add a one-hot hand label over cfg/hands (MT-Raw-OA/-O)
 obs_mount_offset: false                  # add the sampled mount offset (ablation)

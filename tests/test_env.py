@@ -228,6 +228,37 @@ def test_bad_config_key_is_rejected():
         load_env_cfg(action_mode="joint")
     with pytest.raises(ConfigError, match="object_point 'top'"):
         load_env_cfg(reward={"object_point": "top"})
+    with pytest.raises(ConfigError, match="arm_action 'relative' is not one of absolute, delta"):
+        load_env_cfg(arm_action="relative")
+    with pytest.raises(ConfigError, match="arm_delta_scale 0.0 must be > 0"):
+        load_env_cfg(arm_delta_scale=0.0)
+
+
+def test_delta_arm_actions_step_the_arm_targets_and_hold_them_at_zero():
+    from crossdex.envs.actions import scale_to_limits, unscale_from_limits
+
+    env = make_env(arm_action="delta", arm_delta_scale=0.05)
+    arm = lambda: [t[:, :6].clone() for t in env.targets]  # noqa: E731
+    a = torch.zeros(env.num_envs, env.num_actions)
+    before = arm()
+    env.step(a)
+    for now, was in zip(arm(), before):
+        torch.testing.assert_close(now, was)  # action 0 holds the arm where it is
+    a[:, 0], a[:, 3] = 1.0, -0.5
+    env.step(a)
+    step = torch.tensor([0.05, 0.0, 0.0, -0.025, 0.0, 0.0])
+    for now, was, g in zip(arm(), before, env.groups):
+        torch.testing.assert_close(now, torch.minimum(torch.maximum(was + step, g.arm_lo), g.arm_hi))
+    # arm_actions_for drives the targets to a wanted pose within a few clipped steps
+    want = torch.cat([unscale_from_limits(t, g.arm_lo, g.arm_hi) for t, g in zip(arm(), env.groups)]) - 0.04
+    for _ in range(6):
+        a[:, :6] = env.arm_actions_for(want)
+        assert a[:, :6].abs().max() <= 1.0
+        env.step(a)
+    for now, g, sl in zip(arm(), env.groups, env.slices):
+        torch.testing.assert_close(now, scale_to_limits(want[sl], g.arm_lo, g.arm_hi), atol=1e-5, rtol=0)
+    absolute = make_env()
+    torch.testing.assert_close(absolute.arm_actions_for(want), want)
 
 
 def test_multi_object_batch_gives_each_env_its_own_object_and_cloud():

@@ -105,7 +105,7 @@ class ScriptedFinish:
         a[:, NUM_ARM:] = self.closed
         k = t - self.step - CLOSE_STEPS
         w = 0.0 if k <= 0 else min(1.0, 2.0 * k / LIFT_STEPS)
-        a[:, :NUM_ARM] = (1 - w) * self.hold + w * self.lift
+        a[:, :NUM_ARM] = env.arm_actions_for((1 - w) * self.hold + w * self.lift)
         return a
 
 

@@ -11,6 +11,7 @@ from crossdex.paths import CFG_DIR
 from crossdex.scene.variants import check_scales
 
 ACTION_MODES = ("eigengrasp", "raw")
+ARM_ACTIONS = ("absolute", "delta")
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,8 @@ class GraspEnvCfg:
     retarget_objective: str = "dexpilot"
     allow_standin_retarget: bool = False
     action_moving_average: float = 0.1
+    arm_action: str = "absolute"
+    arm_delta_scale: float = 0.05
     obs_hand_dof: bool = False
     obs_embodiment_label: bool = False
     obs_mount_offset: bool = False
@@ -50,6 +53,10 @@ class GraspEnvCfg:
             raise ConfigError(f"action_mode {self.action_mode!r} is not one of {', '.join(ACTION_MODES)}")
         if self.num_envs < len(self.hands):
             raise ConfigError(f"num_envs {self.num_envs} is smaller than the number of hands ({len(self.hands)})")
+        if self.arm_action not in ARM_ACTIONS:
+            raise ConfigError(f"arm_action {self.arm_action!r} is not one of {', '.join(ARM_ACTIONS)}")
+        if not self.arm_delta_scale > 0.0:
+            raise ConfigError(f"arm_delta_scale {self.arm_delta_scale} must be > 0 (rad per step at action 1)")
         if not 0.0 < self.action_moving_average <= 1.0:
             raise ConfigError(f"action_moving_average {self.action_moving_average} must be in (0, 1]")
         for name in ("friction_range", "mass_range"):

@@ -4,8 +4,9 @@
 own worlds (:class:`HandGroup`). Everything is a torch tensor on ``cfg.device``.
 
 Step order (``step``):
-1. clip actions to [-1, 1]; arm targets scaled to the joint limits; hand targets from eigengrasps through the
-   hand's retarget network (or raw), clamped, smoothed with the moving average; written to ``ctrl``;
+1. clip actions to [-1, 1]; arm targets scaled to the joint limits (``arm_action: delta``: the arm targets move by
+   ``arm_delta_scale * a`` instead, unsmoothed); hand targets from eigengrasps through the hand's retarget network
+   (or raw), clamped; targets smoothed with the moving average; written to ``ctrl``;
 2. ``substeps`` physics steps per hand, then kinematics, so poses below match the new ``qpos``;
 3. reward terms, success counter, terminations (success, object fell) and time-outs;
 4. worlds with non-finite or exploding state are reset and counted (``extras["log"]["Env/exploded"]``); worlds
@@ -211,10 +212,25 @@ class GraspEnv(VecEnv):
         alpha = self.cfg.action_moving_average
         for i, g in enumerate(self.groups):
             a = actions[self.slices[i]]
-            arm = scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi)
-            new = torch.cat([arm, self.hand_targets(i, g, a[:, NUM_ARM:])], dim=-1)
-            self.targets[i].copy_(alpha * new + (1.0 - alpha) * self.targets[i])
+            hand = self.hand_targets(i, g, a[:, NUM_ARM:])
+            if self.cfg.arm_action == "delta":
+                arm = self.targets[i][:, :NUM_ARM] + self.cfg.arm_delta_scale * a[:, :NUM_ARM]
+                self.targets[i][:, :NUM_ARM] = torch.minimum(torch.maximum(arm, g.arm_lo), g.arm_hi)
+                self.targets[i][:, NUM_ARM:] = alpha * hand + (1.0 - alpha) * self.targets[i][:, NUM_ARM:]
+            else:
+                new = torch.cat([scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi), hand], dim=-1)
+                self.targets[i].copy_(alpha * new + (1.0 - alpha) * self.targets[i])
             g.ctrl.copy_(self.targets[i])
+
+    def arm_actions_for(self, arm_targets: torch.Tensor) -> torch.Tensor:
+        """The normalised arm actions (num_envs, 6) that drive every env's arm targets towards ``arm_targets``
+        (normalised to the joint limits, as absolute arm actions are): those targets themselves with
+        ``arm_action: absolute``, the step towards them, clipped to [-1, 1], with ``delta`` (scripted controllers)."""
+        if self.cfg.arm_action == "absolute":
+            return arm_targets
+        steps = [(scale_to_limits(arm_targets[self.slices[i]], g.arm_lo, g.arm_hi) - self.targets[i][:, :NUM_ARM])
+                 / self.cfg.arm_delta_scale for i, g in enumerate(self.groups)]
+        return torch.cat(steps).clamp(-1.0, 1.0)
 
     # ----------------------------------------------------------------------------------------- step
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
@@ -327,6 +343,8 @@ class GraspEnv(VecEnv):
         self.actions[env_ids] = 0.0
         for ids, actions in from_grasp:
             self.actions[ids] = actions
+            if self.cfg.arm_action == "delta":  # the bank's arm actions are absolute; a held grasp's step is 0
+                self.actions[ids, :NUM_ARM] = 0.0
         for v in self.episode_sums.values():
             v[env_ids] = 0.0
 

@@ -128,6 +128,7 @@ def scripted_actions(env: GraspEnv, set_backs: tuple[float, ...], script: GraspS
                     q = (1 - a) * w[src] + a * w[dst]
                     actions[env.slices[i].start + j, :6] = unscale_from_limits(q, g.arm_lo, g.arm_hi)
                 actions[env.slices[i], 6:] = hand_action[hand]
+            actions[:, :6] = env.arm_actions_for(actions[:, :6].to(env.device)).cpu()
             yield actions
 
 
