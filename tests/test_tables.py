@@ -45,7 +45,9 @@ def tables(tmp_path):
            {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
             "action_mode": "eigengrasp", "obs_hand_dof": False, "obs_embodiment_label": False,
             "obs_mount_offset": False}, date="2026-12-21T10:00:00+00:00")
-    _write(d, "t-box", "teacher_eval", *_teacher("box", {"shadow": 1.0}, "c", env_overrides={"start_state_fraction": 0.5},
+    _write(d, "t-box", "teacher_eval", *_teacher("box", {"shadow": 1.0}, "c", env_overrides={"start_state_fraction": 0.5,
+                                                 "arm_action": "delta", "reward": {"fall_penalty": 10.0}},
+                                                 scene_overrides={"friction": [1.0, 0.005, 0.0001]},
                                                  ppo_overrides={"runner.arm_init_std": 0.1}), device="cpu")
     _write(d, "t-raw", "teacher_eval", *_teacher("025_mug", {"shadow": 0.3}, "d", action_mode="raw"))
     _write(d, "t-vector", "teacher_eval", *_teacher("025_mug", {h: 0.9 for h in ("shadow", "allegro", "svh", "ability")}
@@ -87,7 +89,8 @@ def test_main_table_pools_runs_and_objects(tables):
     box = t.row("state teacher", "crossdex", "box")
     assert (box["shadow"], box["allegro"], box["train avg"], box["unseen avg"]) == ("1.000", NOT_RUN, "1.000*",
                                                                                       NOT_RUN)
-    assert box["protocol"].endswith("· cpu · aids: start states 0.5, arm_init_std 0.1")  # non-paper training aids
+    assert box["protocol"].endswith("· cpu · aids: start states 0.5, arm_action delta, fall_penalty 10.0, "
+                                   "friction [1.0, 0.005, 0.0001], arm_init_std 0.1")  # non-paper training aids
     mean = t.row("state teacher", "crossdex", "mean of 2 objects")
     assert (mean["shadow"], mean["allegro"]) == ("0.850", "0.500*")  # box has no allegro result
     assert t.row("state teacher", "mt_raw_a", "025_mug")["shadow"] == "0.300"

@@ -203,11 +203,17 @@ def protocol(results: Sequence[Result]) -> str:
 
 
 def training_aids(r: Result) -> str | None:
-    """The non-paper training aids of a run (start states, PPO overrides), or None."""
-    env = r.config.get("env_overrides") if isinstance(r.config.get("env_overrides"), dict) else {}
-    ppo = r.config.get("ppo_overrides") if isinstance(r.config.get("ppo_overrides"), dict) else {}
+    """The non-paper training aids of a run (start states, arm action, reward, scene and PPO overrides), or None."""
+    def overrides(key: str) -> dict:
+        value = r.config.get(key)
+        return value if isinstance(value, dict) else {}
+
+    env, reward = overrides("env_overrides"), overrides("env_overrides").get("reward")
     aids = [f"start states {env['start_state_fraction']}"] if env.get("start_state_fraction") else []
-    aids += [f"{k.rsplit('.', 1)[-1]} {v}" for k, v in sorted(ppo.items())]
+    aids += [f"arm_action {env['arm_action']}"] if env.get("arm_action", "absolute") != "absolute" else []
+    aids += [f"{k} {v}" for k, v in sorted(reward.items())] if isinstance(reward, dict) else []
+    aids += [f"{k} {v}" for k, v in sorted(overrides("scene_overrides").items())]
+    aids += [f"{k.rsplit('.', 1)[-1]} {v}" for k, v in sorted(overrides("ppo_overrides").items())]
     return ", ".join(aids) or None
 
 
