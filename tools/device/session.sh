@@ -8,7 +8,7 @@
 #          five ablation objects at 8192 and 16384 (bench JSONs and log in $OUT/bench.tgz)
 #   the teacher (fresh, train hands evaluated, 128 episodes, no recording) gets the rest if more than 240 s are left
 # e.g. LIMIT=580 BENCH=250 bash tools/device/session.sh --env "reward={fall_penalty: 10.0}" start_state_fraction=0.5 \
-#        --ppo runner.arm_init_std=0.1
+#        arm_action=delta
 set -uo pipefail
 t0=$(date +%s)
 elapsed() { echo $(( $(date +%s) - t0 )); }
