@@ -19,7 +19,8 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import ConfigError
+from crossdex.errors import CrossDexError
+from crossdex.objects.catalog import resolve_objects
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
 
@@ -51,8 +52,7 @@ def variant_tag(overrides: dict) -> str:
     return "-".join(f"{k}{v}" for k, v in overrides.items()).replace(" ", "").replace("[", "").replace("]", "")
 
 
-def bench(num_envs: int, args: argparse.Namespace, scene: dict) -> dict:
-    objects = args.object.split(",")
+def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: dict) -> dict:
     cfg = load_env_cfg(num_envs=num_envs, hands=args.hands.split(","), objects=objects, device=args.device,
                        allow_standin_retarget=True, student_obs=args.student)
     env = GraspEnv(cfg, scene=load_scene_cfg(**scene))
@@ -82,7 +82,7 @@ def bench(num_envs: int, args: argparse.Namespace, scene: dict) -> dict:
     metrics = {
         "envs": num_envs,
         "hands": [h.name for h in env.hands],
-        "object": args.object,
+        "object": ",".join(objects),
         "student_obs": args.student,
         "physics_substeps": substeps,
         "env_steps_per_s": round(num_envs * args.steps / env_time, 1),
@@ -110,7 +110,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", default="8192,16384")
     p.add_argument("--hands", default="shadow,allegro,svh,ability")
-    p.add_argument("--object", default="box", help="an object, or several (comma-separated): per-world variants")
+    p.add_argument("--object", default="box", help="an object, several (comma-separated) or a set (ycb5, all): per-world variants")
     p.add_argument("--student", action="store_true", help="also build the student group (512-point clouds)")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--steps", type=int, default=200)
@@ -122,15 +122,16 @@ def main() -> None:
                    help="one more setting to compare (scene overrides on top of --scene); repeat it")
     args = p.parse_args()
     try:
+        objects = ["box"] if args.object == "box" else resolve_objects(args.object)
         base = parse_overrides(args.scene, "--scene")
         variants = [{**base, **parse_overrides(v, "--variant")} for v in (args.variant or [[]])]
         for v in variants:
             load_scene_cfg(**v)  # a bad key or value fails here, before any kernel compiles
-    except ConfigError as exc:
-        p.error(str(exc))  # one usage line, exit status 2
+    except CrossDexError as exc:  # a bad object, key or value: one usage line, exit status 2
+        p.error(str(exc))
     for scene in variants:
         for n in (int(x) for x in args.envs.split(",")):
-            bench(n, args, scene)
+            bench(n, objects, args, scene)
 
 
 if __name__ == "__main__":

@@ -208,7 +208,8 @@ def training_aids(r: Result) -> str | None:
         value = r.config.get(key)
         return value if isinstance(value, dict) else {}
 
-    env, reward = overrides("env_overrides"), overrides("env_overrides").get("reward")
+    env = overrides("env_overrides")
+    reward = env.get("reward")
     aids = [f"start states {env['start_state_fraction']}"] if env.get("start_state_fraction") else []
     aids += [f"arm_action {env['arm_action']}"] if env.get("arm_action", "absolute") != "absolute" else []
     aids += [f"{k} {v}" for k, v in sorted(reward.items())] if isinstance(reward, dict) else []

@@ -30,8 +30,7 @@ if [ "$(left "${BENCH:-0}")" -gt 60 ]; then
       --variant hand_collision=primitive "${fewer[@]}"
   fi
   if [ "$(left "$BENCH")" -gt 40 ]; then  # the student's point clouds over the five ablation objects (issue 6)
-    timeout "$(left "$BENCH")" bash tools/device/run.sh bench --steps 100 --student --envs 8192,16384 \
-      --object 006_mustard_bottle,025_mug,031_spoon,054_softball,065-j_cups
+    timeout "$(left "$BENCH")" bash tools/device/run.sh bench --steps 100 --student --envs 8192,16384 --object ycb5
   fi
   tar czf $OUT/bench.tgz -C $OUT results bench.log && rm -rf $OUT/results $OUT/bench.log
   echo "bench done: $(elapsed) s"

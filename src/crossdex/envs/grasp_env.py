@@ -211,16 +211,15 @@ class GraspEnv(VecEnv):
     def _apply_actions(self, actions: torch.Tensor) -> None:
         alpha = self.cfg.action_moving_average
         for i, g in enumerate(self.groups):
-            a = actions[self.slices[i]]
-            hand = self.hand_targets(i, g, a[:, NUM_ARM:])
-            if self.cfg.arm_action == "delta":
-                arm = self.targets[i][:, :NUM_ARM] + self.cfg.arm_delta_scale * a[:, :NUM_ARM]
-                self.targets[i][:, :NUM_ARM] = torch.minimum(torch.maximum(arm, g.arm_lo), g.arm_hi)
-                self.targets[i][:, NUM_ARM:] = alpha * hand + (1.0 - alpha) * self.targets[i][:, NUM_ARM:]
+            a, prev = actions[self.slices[i]], self.targets[i]
+            if self.cfg.arm_action == "delta":  # unsmoothed: the step is the action
+                arm = prev[:, :NUM_ARM] + self.cfg.arm_delta_scale * a[:, :NUM_ARM]
+                arm = torch.minimum(torch.maximum(arm, g.arm_lo), g.arm_hi)
             else:
-                new = torch.cat([scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi), hand], dim=-1)
-                self.targets[i].copy_(alpha * new + (1.0 - alpha) * self.targets[i])
-            g.ctrl.copy_(self.targets[i])
+                arm = alpha * scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi) + (1.0 - alpha) * prev[:, :NUM_ARM]
+            hand = alpha * self.hand_targets(i, g, a[:, NUM_ARM:]) + (1.0 - alpha) * prev[:, NUM_ARM:]
+            prev.copy_(torch.cat([arm, hand], dim=-1))
+            g.ctrl.copy_(prev)
 
     def arm_actions_for(self, arm_targets: torch.Tensor) -> torch.Tensor:
         """The normalised arm actions (num_envs, 6) that drive every env's arm targets towards ``arm_targets``
