@@ -31,6 +31,8 @@ object_scales: null                      # e.g. [0.9, 1.0, 1.1]: worlds split ov
 max_joint_velocity: 100.0                # |qvel| above this marks a world as exploded (it is reset)
 start_state_fraction: 0.0                # share of resets from a captured grasp (tools/capture_start_states.py;
                                          # a curriculum/diagnostic, not in the paper; docs/training.md)
+start_state_stages: null                 # which captured stages those resets use, e.g. [pregrasp, grasp] (null: all
+                                         # in the bank; reach, approach, pregrasp, grasp: crossdex.envs.start_states)
 reward:
   distance_clip: 0.5                     # tip and palm distances capped here in r_dis (official CrossDex code)
   object_point: com                      # distances and H from the object's centre of mass ("base": frame origin)

@@ -11,7 +11,8 @@ import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript
-from crossdex.envs.start_states import capture_grasp_states, parse_stages, save_start_states, start_states_path
+from crossdex.envs.start_states import (STAGES, capture_grasp_states, parse_stages, save_start_states,
+                                        start_states_path)
 from crossdex.errors import AssetError, ConfigError
 
 HANDS = ["shadow", "allegro"]
@@ -55,8 +56,27 @@ def test_capture_keeps_open_and_closed_hands_near_the_resting_object(captured):
 
 
 def test_capture_rejects_unknown_stages():
-    with pytest.raises(ValueError, match="choose from pregrasp, grasp"):
+    with pytest.raises(ValueError, match="choose from reach, approach, pregrasp, grasp"):
         parse_stages("pregrasp,lift")
+
+
+def test_stages_are_taken_in_the_order_of_the_script():
+    steps = {name: stage.step(GraspScript()) for name, stage in STAGES.items()}
+    assert steps == {"reach": 30, "approach": 120, "pregrasp": 180, "grasp": 240}
+
+
+def test_reach_and_approach_states_lie_between_the_rest_pose_and_the_object(tmp_path, monkeypatch):
+    monkeypatch.setenv("CROSSDEX_CACHE", str(tmp_path))
+    env = box_env(len(SET_BACKS) * len(HANDS))
+    rest_palm = env.state()["palm_dist"]
+    states = capture_grasp_states(env, SET_BACKS, GraspScript(), stages=("reach", "approach"))
+    for hand, s in zip(HANDS, states):
+        assert len(s) == 2 * len(SET_BACKS)  # no nearness condition: every env's state is kept at both stages
+        assert bool((s.actions[:, 6] < -0.9).all())  # the hand is still open
+        save_start_states(s, start_states_path("box", hand))
+    palm = box_env(16, start_state_fraction=1.0).state()["palm_dist"]
+    assert float(palm.max()) < float(rest_palm.min()) - 0.1, (palm, rest_palm)
+    assert float(palm.min()) < 0.2 and float(palm.max()) > 0.25, palm  # approach states near, reach states halfway
 
 
 def test_env_resets_from_captured_states_and_evaluation_starts_at_rest(captured, monkeypatch):
@@ -93,15 +113,28 @@ def test_missing_or_mismatched_start_states_are_clear_errors(tmp_path, monkeypat
         box_env(4, start_state_fraction=0.5)
     for hand in HANDS:
         path = start_states_path("box", hand)
-        np.savez(path, **{k: np.zeros((2, 3), np.float32) for k in
-                          ("qpos", "qvel", "targets", "actions", "mount_offset", "object_xy0")})
+        np.savez(path, stage=np.zeros(2, np.int64), **{k: np.zeros((2, 3), np.float32) for k in
+                                                       ("qpos", "qvel", "targets", "actions", "mount_offset", "object_xy0")})
     with pytest.raises(AssetError, match="qpos has shape \\(2, 3\\)"):
         box_env(4, start_state_fraction=0.5)
+
+
+def test_start_state_stages_choose_the_resets_of_a_mixed_bank(captured, monkeypatch):
+    cache, states = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    for stage, closed in (("grasp", True), ("pregrasp", False)):
+        env = box_env(8, start_state_fraction=1.0, start_state_stages=[stage])
+        for bank in env.start_states:
+            assert len(bank) >= 1 and bool((bank.stage == list(STAGES).index(stage)).all())
+            assert bool(((bank.actions[:, 6] > 0.9) == closed).all())  # grasp states closed, pregrasp ones open
+    with pytest.raises(AssetError, match=r"hold no state of stages \['reach'\] \(they hold \['grasp', 'pregrasp'\]\)"):
+        box_env(8, start_state_fraction=1.0, start_state_stages=["reach"])
 
 
 @pytest.mark.parametrize("overrides, match", [
     ({"start_state_fraction": 1.5}, "start_state_fraction 1.5 must be in"),
     ({"start_state_fraction": 0.5, "objects": ["box", "025_mug"]}, "needs one object at one scale"),
+    ({"start_state_stages": ["grasp", "lift"]}, "start_state_stages: stages 'grasp,lift': choose from reach"),
 ])
 def test_bad_start_state_settings_are_refused(overrides, match):
     with pytest.raises(ConfigError, match=match):

@@ -3,7 +3,8 @@
 Runs the approach and closing phases of ``crossdex.envs.scripted_grasp`` with the env's reset noise (object xy,
 mount offset), ``--copies`` envs per set-back and hand, ``--rounds`` times, and keeps the states whose fingertips and
 palm are near the object while it still rests on the table (``crossdex.envs.start_states``); ``--stages
-pregrasp,grasp`` also keeps the open hand at grasp height, before it closes. Writes
+pregrasp,grasp`` also keeps the open hand at grasp height, before it closes, and ``reach,approach`` the open hand on
+the arm's way from the rest pose (a reverse curriculum). Writes
 ``<cache>/start_states/<object>/<hand>.npz``; then train with, e.g., ``--env start_state_fraction=0.5``.
 
     python tools/capture_start_states.py --object 025_mug --hands shadow,allegro,svh,ability
@@ -25,7 +26,8 @@ def main(argv: list[str] | None = None) -> dict[str, int]:
     add_grasp_cli_args(p, copies=8)
     p.add_argument("--rounds", type=int, default=1, help="captures from fresh resets")
     p.add_argument("--stages", default="grasp",
-                   help="comma-separated: grasp (hand closed around the object), pregrasp (open, at grasp height)")
+                   help="comma-separated: grasp (hand closed around the object), pregrasp (open, at grasp height), "
+                        "approach (open, 13 cm over the object), reach (a quarter of the way from the rest pose)")
     args = p.parse_args(argv)
     t0 = time.time()
     hands, _, scene = grasp_cli_inputs(p, args)

@@ -10,7 +10,7 @@
 #   LIMIT=580 BENCH=250 bash tools/device/session.sh [train_teacher args]   (it unpacks the parts into ~/site)
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
-objs="${1:-006_mustard_bottle 025_mug 031_spoon 054_softball 065-j_cups}"
+objs="${1:-$(.venv/bin/python -c "from crossdex.objects.catalog import resolve_objects; print(*resolve_objects('ycb5'))")}"
 assets="${CROSSDEX_ASSETS:-../shared/assets}" reference="${CROSSDEX_REFERENCE:-../shared/reference}"
 cache="${CROSSDEX_CACHE:-.cache}"
 for p in /.devassets/ /.devwheels/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done

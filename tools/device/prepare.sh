@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # Build, on a bare checkout, everything a GPU-machine session needs, then pack it (tools/device/pack.sh):
-# the virtual environment, the six retarget nets, the objects OBJS, start-state banks for START_OBJS and the staged
-# wheels. Each step is skipped when its output exists, so a second run only packs again.
+# the virtual environment, the six retarget nets, the objects OBJS (default: the five ablation objects), start-state
+# banks for START_OBJS (all four stages: crossdex.envs.start_states) and the staged wheels. Each step is skipped
+# when its output exists, so a second run only packs again.
 # usage: [OBJS="025_mug 031_spoon"] [START_OBJS="025_mug"] bash tools/device/prepare.sh
 # (CPU, 2 cores: about 10 min for the nets, 20 s for the five objects, 5 min per start-state bank, 3 min to pack)
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
-objs="${OBJS:-006_mustard_bottle 025_mug 031_spoon 054_softball 065-j_cups}"
-start_objs="${START_OBJS:-025_mug}"
 py=.venv/bin/python
 make setup
+objs="${OBJS:-$($py -c "from crossdex.objects.catalog import resolve_objects; print(*resolve_objects('ycb5'))")}"
+start_objs="${START_OBJS:-025_mug}"
 # what is missing, by the project's own registry and file names (net_paths, start_states_path)
 missing_nets=$($py -c "from crossdex.hands import resolve_hands; from crossdex.retarget.network import net_paths
 print(','.join(h for h in resolve_hands('all') if not net_paths(h)[0].exists()))")
@@ -21,8 +22,8 @@ for o in $start_objs; do
   if $py -c "import sys; from crossdex.hands import resolve_hands; from crossdex.envs.start_states import \
 start_states_path; sys.exit(any(not start_states_path(sys.argv[1], h).exists() for h in resolve_hands('train')))" "$o"
   then continue; fi
-  $py tools/capture_start_states.py --object "$o" --hands train --copies 4 --rounds 3 --stages pregrasp,grasp \
-    --device cpu
+  $py tools/capture_start_states.py --object "$o" --hands train --copies 4 --rounds 3 \
+    --stages reach,approach,pregrasp,grasp --device cpu
 done
 ls .devwheels/p*/part.* > /dev/null 2>&1 || bash ../shared/device/stage-wheels.sh > /dev/null
 bash tools/device/pack.sh "$objs"

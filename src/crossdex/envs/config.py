@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 from crossdex.config import from_dict, read_yaml
 from crossdex.envs.rewards import RewardCfg
+from crossdex.envs.start_states import check_stages
 from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
 from crossdex.scene.variants import check_scales
@@ -46,6 +47,7 @@ class GraspEnvCfg:
     object_scales: tuple[float, ...] | None = None
     max_joint_velocity: float = 100.0
     start_state_fraction: float = 0.0
+    start_state_stages: tuple[str, ...] | None = None
     reward: RewardCfg = field(default_factory=RewardCfg)
 
     def __post_init__(self) -> None:
@@ -68,6 +70,11 @@ class GraspEnvCfg:
         if self.start_state_fraction > 0 and (len(self.objects) > 1 or self.object_scales is not None):
             raise ConfigError("start_state_fraction > 0 needs one object at one scale (start states are captured "
                               f"per hand and object); got objects {list(self.objects)}, scales {self.object_scales}")
+        if self.start_state_stages is not None:
+            try:
+                check_stages(tuple(self.start_state_stages))
+            except ValueError as exc:
+                raise ConfigError(f"start_state_stages: {exc}") from None
         if self.object_scales is not None:
             check_scales(self.object_scales)
             if "box" in self.objects:

@@ -115,7 +115,8 @@ class GraspEnv(VecEnv):
         self.start_states: list[StartStates] | None = None
         if cfg.start_state_fraction > 0:
             self.start_states = [load_start_states(cfg.objects[0], g.hand.name, g.mjm.nq, g.mjm.nv, g.ctrl.shape[1],
-                                                   self.num_actions).to(dev) for g in self.groups]
+                                                   self.num_actions, cfg.start_state_stages).to(dev)
+                                 for g in self.groups]
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
 

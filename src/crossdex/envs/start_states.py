@@ -6,7 +6,8 @@ resets start from one of these states instead of the arm's rest pose, so PPO see
 having to find a grasp. ``tools/capture_start_states.py`` runs :mod:`crossdex.envs.scripted_grasp` with the env's
 reset noise and keeps, per hand, the states at the end of the closing phase in which the fingertips and the palm
 are near the object and it still rests on the table ("grasp"; "pregrasp" adds the states before the closing, so the
-policy also practises closing the hand). One ``.npz`` per hand and object under
+policy also practises closing the hand; "approach" and "reach" add states on the arm's way there, a reverse
+curriculum from the grasp back towards the rest pose). One ``.npz`` per hand and object under
 ``<cache>/start_states/<object>/<hand>.npz``, read without pickle.
 """
 
@@ -39,6 +40,7 @@ class StartStates:
     actions: torch.Tensor  # (n, num_actions) the last action (observed by the policy)
     mount_offset: torch.Tensor  # (n, 3) the hand mount offset the state was captured with
     object_xy0: torch.Tensor  # (n, 2) the object's start xy of that episode (r_xy refers to it)
+    stage: torch.Tensor  # (n,) int64, the capture stage: an index into :data:`STAGES`' names
 
     def __len__(self) -> int:
         return int(self.qpos.shape[0])
@@ -68,17 +70,21 @@ def save_start_states(states: StartStates, path: Path) -> Path:
     return path
 
 
-def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_actions: int) -> StartStates:
-    """The captured states of ``hand`` on ``obj``; clear errors when they are missing or do not fit the model."""
+def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_actions: int,
+                      stages: tuple[str, ...] | None = None) -> StartStates:
+    """The captured states of ``hand`` on ``obj`` (only those of ``stages``, :data:`STAGES`' names, when given);
+    clear errors when they are missing or do not fit the model."""
     path = start_states_path(obj, hand)
     hint = f"run `python tools/capture_start_states.py --object {obj} --hands {hand}`"
     if not path.is_file():
         raise AssetError(f"no start states for {hand} on {obj} ({path}): {hint}")
     try:
         with np.load(path, allow_pickle=False) as data:
-            arrays = {f.name: torch.as_tensor(data[f.name], dtype=torch.float32) for f in fields(StartStates)}
+            arrays = {f.name: torch.as_tensor(data[f.name], dtype=torch.int64 if f.name == "stage" else torch.float32)
+                      for f in fields(StartStates)}
     except (OSError, ValueError, KeyError) as exc:
-        raise AssetError(f"start states {path} are unreadable ({exc}): {hint}") from None
+        raise AssetError(f"start states {path} are unreadable or older than their stage labels ({exc}): "
+                         f"{hint}") from None
     states = StartStates(**arrays)
     widths = {"qpos": nq, "qvel": nv, "targets": nu, "actions": num_actions, "mount_offset": 3, "object_xy0": 2}
     for name, width in widths.items():
@@ -86,14 +92,47 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
         if got.ndim != 2 or got.shape[1] != width or got.shape[0] != len(states):
             raise AssetError(f"start states {path}: {name} has shape {tuple(got.shape)}, the model needs "
                              f"({len(states)}, {width}); {hint}")
+    names = list(STAGES)
+    if states.stage.shape != (len(states),) or bool(((states.stage < 0) | (states.stage >= len(names))).any()):
+        raise AssetError(f"start states {path}: stage labels must be {len(states)} indices into {names}; {hint}")
+    if stages is not None:
+        keep = torch.isin(states.stage, torch.tensor([names.index(s) for s in check_stages(tuple(stages))]))
+        if not bool(keep.any()):
+            held = sorted({names[int(i)] for i in states.stage})
+            raise AssetError(f"start states {path} hold no state of stages {list(stages)} (they hold {held}): "
+                             f"{hint} --stages {','.join(stages)}")
+        states = StartStates(**{f.name: getattr(states, f.name)[keep] for f in fields(StartStates)})
     if len(states) == 0:
         raise AssetError(f"start states {path} hold no state: {hint}")
     return states
 
 
-#: capture stages: the scripted phase (``GraspScript.plan``) at whose end a state is taken, and whether the fingertips
-#: must already be near the object ("pregrasp": open hand at grasp height, only the palm must be near)
-STAGES: dict[str, tuple[int, bool]] = {"pregrasp": (1, False), "grasp": (2, True)}
+@dataclass(frozen=True)
+class Stage:
+    """Where in :class:`~crossdex.envs.scripted_grasp.GraspScript`'s plan a start state is taken, and what must hold
+    there besides the object resting on the table."""
+
+    phase: int  # index into ``GraspScript.plan``
+    fraction: float  # of that phase's steps, at whose end the state is taken (1.0: the phase's last step)
+    palm_near: bool  # the palm within the reward's "near" distance
+    tips_near: bool  # the mean fingertip distance within the reward's "near" distance
+
+    def step(self, script: "GraspScript") -> int:
+        """The control step (from the reset, 1-based) at which ``script`` reaches this stage."""
+        before = sum(steps for *_, steps in script.plan[:self.phase])
+        return before + max(1, round(self.fraction * script.plan[self.phase][3]))
+
+
+#: capture stages, from the rest pose towards the grasp: "reach" (the arm a quarter into its approach, the palm about
+#: halfway between the rest pose and the object), "approach" (open hand 13 cm over the object's centre of mass),
+#: "pregrasp" (open hand at grasp height) and "grasp" (hand closed around the object). Reach and approach states
+#: make a reverse curriculum that covers the way from the rest pose to the grasp.
+STAGES: dict[str, Stage] = {
+    "reach": Stage(0, 0.25, palm_near=False, tips_near=False),
+    "approach": Stage(0, 1.0, palm_near=False, tips_near=False),
+    "pregrasp": Stage(1, 1.0, palm_near=True, tips_near=False),
+    "grasp": Stage(2, 1.0, palm_near=True, tips_near=True),
+}
 
 
 def check_stages(stages: tuple[str, ...]) -> tuple[str, ...]:
@@ -110,14 +149,16 @@ def parse_stages(text: str) -> tuple[str, ...]:
 
 def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
                          rounds: int = 1, stages: tuple[str, ...] = ("grasp",)) -> list[StartStates]:
-    """Per hand of ``env``, states of ``script`` at the end of each of ``stages`` (:data:`STAGES`; default: the
-    closed hand at the end of the closing phase) in which the palm distance (and for "grasp" the mean fingertip
-    distance) is within the reward's "near" thresholds, the object is still within 2 cm of its rest height and no
-    episode has ended. ``env`` needs ``len(set_backs)`` envs per hand (the set-backs may repeat: each env has its own
-    reset noise); ``rounds`` repeats the capture from fresh resets."""
+    """Per hand of ``env``, states of ``script`` at each of ``stages`` (:data:`STAGES`; default: the closed hand at
+    the end of the closing phase) in which the stage's nearness conditions hold (the reward's "near" thresholds),
+    the object is still within 2 cm of its rest height and no episode has ended. ``env`` needs ``len(set_backs)``
+    envs per hand (the set-backs may repeat: each env has its own reset noise); ``rounds`` repeats the capture from
+    fresh resets."""
     from crossdex.envs.scripted_grasp import scripted_actions
 
-    ends = {sum(steps for *_, steps in script.plan[:STAGES[s][0] + 1]): STAGES[s][1] for s in check_stages(stages)}
+    ends: dict[int, list[str]] = {}
+    for name in check_stages(stages):
+        ends.setdefault(STAGES[name].step(script), []).append(name)
     rest = env.scene.table_top
     kept: list[list[dict[str, torch.Tensor]]] = [[] for _ in env.groups]
     for _ in range(rounds):
@@ -127,21 +168,25 @@ def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: 
         for step, action in zip(range(1, max(ends) + 1), actions):
             _, _, done, _ = env.step(action)
             alive &= ~done
-            if step in ends:
-                _keep_near_states(env, alive, ends[step], rest, kept)
+            for name in ends.get(step, ()):
+                _keep_near_states(env, alive, name, rest, kept)
     return [StartStates(**{f.name: torch.cat([r[f.name] for r in stage_kept]).detach().cpu().clone()
                            for f in fields(StartStates)}) for stage_kept in kept]
 
 
-def _keep_near_states(env: "GraspEnv", alive: torch.Tensor, tips_near: bool, rest: float,
+def _keep_near_states(env: "GraspEnv", alive: torch.Tensor, name: str, rest: float,
                       kept: list[list[dict[str, torch.Tensor]]]) -> None:
+    stage, index = STAGES[name], list(STAGES).index(name)
     s = env.state()
-    good = alive & (s["palm_dist"] <= env.cfg.reward.palm_near) & ((s["height"] - rest).abs() <= 0.02)
-    if tips_near:
+    good = alive & ((s["height"] - rest).abs() <= 0.02)
+    if stage.palm_near:
+        good &= s["palm_dist"] <= env.cfg.reward.palm_near
+    if stage.tips_near:
         good &= s["tip_dist"] <= env.cfg.reward.tip_near
     for i, g in enumerate(env.groups):
         sl = env.slices[i]
         local = good[sl].nonzero().flatten()
         kept[i].append({"qpos": g.qpos[local], "qvel": g.qvel[local], "targets": env.targets[i][local],
                         "actions": env.actions[sl][local], "mount_offset": env.mount_offset[sl][local],
-                        "object_xy0": env.object_xy0[sl][local]})
+                        "object_xy0": env.object_xy0[sl][local],
+                        "stage": torch.full((len(local),), index, dtype=torch.int64, device=local.device)})

@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.start_states import bank_summary
+from crossdex.envs.start_states import bank_summary, parse_stages
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_objects
@@ -48,6 +48,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--allow-standin-retarget", action="store_true")
     p.add_argument("--from-start-states", action="store_true",
                    help="every episode starts from a captured grasp (teachers, one object; a diagnostic)")
+    p.add_argument("--start-stages", default="pregrasp,grasp",
+                   help="with --from-start-states: the captured stages to start from (comma-separated; "
+                        "reach, approach, pregrasp, grasp)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
     t0 = time.time()
@@ -56,6 +59,10 @@ def main(argv: list[str] | None = None) -> dict:
     is_student = "student_state_dict" in ckpt
     if is_student and args.from_start_states:
         p.error("--from-start-states: teachers only (start states are captured per hand and object)")
+    try:
+        stages = parse_stages(args.start_stages) if args.from_start_states else None
+    except ValueError as exc:
+        p.error(f"--start-stages: {exc}")
     if args.object:
         objects = ["box"] if args.object == "box" else resolve_objects(args.object)
     else:
@@ -69,7 +76,8 @@ def main(argv: list[str] | None = None) -> dict:
             env = env_from_settings(settings, num_envs=max(args.envs_per_hand, len(objects)), hands=[hand],
                                     objects=objects, device=args.device, seed=args.seed, success_steps=30,
                                     student_obs=is_student, allow_standin_retarget=args.allow_standin_retarget,
-                                    start_state_fraction=1.0 if args.from_start_states else 0.0)
+                                    start_state_fraction=1.0 if args.from_start_states else 0.0,
+                                    start_state_stages=stages)
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"{hand}: skipped ({exc})")
@@ -91,7 +99,7 @@ def main(argv: list[str] | None = None) -> dict:
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
               "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys}
     if banks:
-        config["start_state_banks"] = banks
+        config["start_state_banks"], config["start_state_stages"] = banks, list(stages)
     if is_student:
         kind, what = "student_eval", f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}
