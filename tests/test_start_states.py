@@ -11,7 +11,7 @@ import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript
-from crossdex.envs.start_states import (STAGES, capture_grasp_states, parse_stages, save_start_states,
+from crossdex.envs.start_states import (STAGE_NAMES, STAGES, capture_grasp_states, parse_stages, save_start_states,
                                         start_states_path)
 from crossdex.errors import AssetError, ConfigError
 
@@ -113,8 +113,9 @@ def test_missing_or_mismatched_start_states_are_clear_errors(tmp_path, monkeypat
         box_env(4, start_state_fraction=0.5)
     for hand in HANDS:
         path = start_states_path("box", hand)
-        np.savez(path, stage=np.zeros(2, np.int64), **{k: np.zeros((2, 3), np.float32) for k in
-                                                       ("qpos", "qvel", "targets", "actions", "mount_offset", "object_xy0")})
+        arrays = {k: np.zeros((2, 3), np.float32)
+                  for k in ("qpos", "qvel", "targets", "actions", "mount_offset", "object_xy0")}
+        np.savez(path, stage=np.zeros(2, np.int64), **arrays)
     with pytest.raises(AssetError, match="qpos has shape \\(2, 3\\)"):
         box_env(4, start_state_fraction=0.5)
 
@@ -125,7 +126,7 @@ def test_start_state_stages_choose_the_resets_of_a_mixed_bank(captured, monkeypa
     for stage, closed in (("grasp", True), ("pregrasp", False)):
         env = box_env(8, start_state_fraction=1.0, start_state_stages=[stage])
         for bank in env.start_states:
-            assert len(bank) >= 1 and bool((bank.stage == list(STAGES).index(stage)).all())
+            assert len(bank) >= 1 and bool((bank.stage == STAGE_NAMES.index(stage)).all())
             assert bool(((bank.actions[:, 6] > 0.9) == closed).all())  # grasp states closed, pregrasp ones open
     with pytest.raises(AssetError, match=r"hold no state of stages \['reach'\] \(they hold \['grasp', 'pregrasp'\]\)"):
         box_env(8, start_state_fraction=1.0, start_state_stages=["reach"])
@@ -219,3 +220,16 @@ def test_scripted_finish_that_does_not_fit_the_rollout_is_refused(capsys):
         approach_report.main(["--ckpt", "unused.pt", "--steps", "200", "--script-finish", "100"])
     assert exc.value.code == 2
     assert "--script-finish 100 must be in [0, --steps - 160 = 40]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--start-stages", "grasp"], "--start-stages: only with --from-start-states"),
+    (["--from-start-states", "--start-stages", "grasp,lift"], "--start-stages: stages 'grasp,lift': choose from"),
+])
+def test_eval_start_stages_are_checked_before_anything_loads(argv, message, capsys):
+    from crossdex.rl import eval_cli
+
+    with pytest.raises(SystemExit) as exc:
+        eval_cli.main(["--ckpt", "unused.pt", *argv])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err

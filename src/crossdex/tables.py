@@ -210,8 +210,10 @@ def training_aids(r: Result) -> str | None:
 
     env = overrides("env_overrides")
     reward = env.get("reward")
-    aids = [f"start states {env['start_state_fraction']}"] if env.get("start_state_fraction") else []
-    aids += [f"stages {'+'.join(env['start_state_stages'])}"] if aids and env.get("start_state_stages") else []
+    aids = []
+    if env.get("start_state_fraction"):
+        aids.append(f"start states {env['start_state_fraction']}")
+        aids += [f"stages {'+'.join(env['start_state_stages'])}"] if env.get("start_state_stages") else []
     aids += [f"arm_action {env['arm_action']}"] if env.get("arm_action", "absolute") != "absolute" else []
     aids += [f"{k} {v}" for k, v in sorted(reward.items())] if isinstance(reward, dict) else []
     aids += [f"{k} {v}" for k, v in sorted(overrides("scene_overrides").items())]

@@ -4,13 +4,14 @@
 #   .devwheels/x1..xN  the wheels staged by ../shared/device/stage-wheels.sh (.devwheels/p*), unpacked into one
 #                      site folder, xz-compressed and cut into PART-sized parts (default 60M: one part and the
 #                      working tree fit one call's 64 MiB, so 2 parts instead of 6)
-# usage: bash tools/device/pack.sh [OBJS]     (default: the five ablation objects; build them first:
+# usage: bash tools/device/pack.sh [OBJS]     (names or a set such as ycb5, the default; build them first:
 #        tools/build_objects.py --objects ycb5, crossdex.retarget.cli --hand all)
 # On the machine: copy x1..xN to ~/stage, one call each, then in a last call carrying .devassets:
 #   LIMIT=580 BENCH=250 bash tools/device/session.sh [train_teacher args]   (it unpacks the parts into ~/site)
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
-objs="${1:-$(.venv/bin/python -c "from crossdex.objects.catalog import resolve_objects; print(*resolve_objects('ycb5'))")}"
+objs=$(.venv/bin/python -c "import sys; from crossdex.objects.catalog import resolve_objects
+print(*resolve_objects(sys.argv[1].replace(' ', ',')))" "${1:-ycb5}")  # names or a set, through the catalog
 assets="${CROSSDEX_ASSETS:-../shared/assets}" reference="${CROSSDEX_REFERENCE:-../shared/reference}"
 cache="${CROSSDEX_CACHE:-.cache}"
 for p in /.devassets/ /.devwheels/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done

@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 py=.venv/bin/python
 make setup
-objs="${OBJS:-$($py -c "from crossdex.objects.catalog import resolve_objects; print(*resolve_objects('ycb5'))")}"
+objs="${OBJS:-ycb5}"  # names or a set (crossdex.objects.catalog), resolved by build_objects.py and pack.sh
 start_objs="${START_OBJS:-025_mug}"
 # what is missing, by the project's own registry and file names (net_paths, start_states_path)
 missing_nets=$($py -c "from crossdex.hands import resolve_hands; from crossdex.retarget.network import net_paths

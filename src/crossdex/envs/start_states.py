@@ -40,7 +40,7 @@ class StartStates:
     actions: torch.Tensor  # (n, num_actions) the last action (observed by the policy)
     mount_offset: torch.Tensor  # (n, 3) the hand mount offset the state was captured with
     object_xy0: torch.Tensor  # (n, 2) the object's start xy of that episode (r_xy refers to it)
-    stage: torch.Tensor  # (n,) int64, the capture stage: an index into :data:`STAGES`' names
+    stage: torch.Tensor  # (n,) int64, the capture stage: an index into :data:`STAGE_NAMES`
 
     def __len__(self) -> int:
         return int(self.qpos.shape[0])
@@ -92,13 +92,13 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
         if got.ndim != 2 or got.shape[1] != width or got.shape[0] != len(states):
             raise AssetError(f"start states {path}: {name} has shape {tuple(got.shape)}, the model needs "
                              f"({len(states)}, {width}); {hint}")
-    names = list(STAGES)
-    if states.stage.shape != (len(states),) or bool(((states.stage < 0) | (states.stage >= len(names))).any()):
-        raise AssetError(f"start states {path}: stage labels must be {len(states)} indices into {names}; {hint}")
+    if states.stage.shape != (len(states),) or bool(((states.stage < 0) | (states.stage >= len(STAGES))).any()):
+        raise AssetError(f"start states {path}: stage labels must be {len(states)} indices into "
+                         f"{list(STAGE_NAMES)}; {hint}")
     if stages is not None:
-        keep = torch.isin(states.stage, torch.tensor([names.index(s) for s in check_stages(tuple(stages))]))
+        keep = torch.isin(states.stage, torch.tensor([STAGE_NAMES.index(s) for s in check_stages(tuple(stages))]))
         if not bool(keep.any()):
-            held = sorted({names[int(i)] for i in states.stage})
+            held = sorted({STAGE_NAMES[int(i)] for i in states.stage})
             raise AssetError(f"start states {path} hold no state of stages {list(stages)} (they hold {held}): "
                              f"{hint} --stages {','.join(stages)}")
         states = StartStates(**{f.name: getattr(states, f.name)[keep] for f in fields(StartStates)})
@@ -133,6 +133,8 @@ STAGES: dict[str, Stage] = {
     "pregrasp": Stage(1, 1.0, palm_near=True, tips_near=False),
     "grasp": Stage(2, 1.0, palm_near=True, tips_near=True),
 }
+#: the stage names in order: a bank's ``stage`` labels index this tuple
+STAGE_NAMES: tuple[str, ...] = tuple(STAGES)
 
 
 def check_stages(stages: tuple[str, ...]) -> tuple[str, ...]:
@@ -176,7 +178,7 @@ def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: 
 
 def _keep_near_states(env: "GraspEnv", alive: torch.Tensor, name: str, rest: float,
                       kept: list[list[dict[str, torch.Tensor]]]) -> None:
-    stage, index = STAGES[name], list(STAGES).index(name)
+    stage, index = STAGES[name], STAGE_NAMES.index(name)
     s = env.state()
     good = alive & ((s["height"] - rest).abs() <= 0.02)
     if stage.palm_near:

@@ -48,21 +48,23 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--allow-standin-retarget", action="store_true")
     p.add_argument("--from-start-states", action="store_true",
                    help="every episode starts from a captured grasp (teachers, one object; a diagnostic)")
-    p.add_argument("--start-stages", default="pregrasp,grasp",
+    p.add_argument("--start-stages", default=None,
                    help="with --from-start-states: the captured stages to start from (comma-separated; "
-                        "reach, approach, pregrasp, grasp)")
+                        "reach, approach, pregrasp, grasp; default pregrasp,grasp)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
+    if args.start_stages is not None and not args.from_start_states:
+        p.error("--start-stages: only with --from-start-states")
+    try:
+        stages = parse_stages(args.start_stages or "pregrasp,grasp") if args.from_start_states else None
+    except ValueError as exc:
+        p.error(f"--start-stages: {exc}")
     t0 = time.time()
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
     saved = checkpoint_env(ckpt, args.ckpt)
     is_student = "student_state_dict" in ckpt
     if is_student and args.from_start_states:
         p.error("--from-start-states: teachers only (start states are captured per hand and object)")
-    try:
-        stages = parse_stages(args.start_stages) if args.from_start_states else None
-    except ValueError as exc:
-        p.error(f"--start-stages: {exc}")
     if args.object:
         objects = ["box"] if args.object == "box" else resolve_objects(args.object)
     else:
