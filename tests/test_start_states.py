@@ -179,6 +179,41 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
         assert r["palm_normal_z_at_pose_step"] < -0.5  # the scripted grasp holds the palm facing down
 
 
+def test_student_distils_with_start_states_and_is_scored_from_grasps(captured, monkeypatch, tmp_path):
+    import json
+
+    from crossdex.rl import eval_cli, train_student, train_teacher
+
+    cache, states = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    common = ["--hands", ",".join(HANDS), "--device", "cpu", "--eval-envs", "2", "--eval-episodes", "2",
+              "--eval-hands", "train", "--allow-standin-retarget", "--results-dir", str(tmp_path / "res")]
+    train_teacher.main(["--object", "box", *common, "--envs", "4", "--iters", "1", "--no-record",
+                        "--run-dir", str(tmp_path / "teachers" / "box"), "--env", "episode_length=30"])
+    out = train_student.main(["--objects", "box", *common, "--envs", "4", "--iters", "1",
+                              "--teacher-runs", str(tmp_path / "teachers"), "--experts", str(tmp_path / "none.yaml"),
+                              "--run-dir", str(tmp_path / "student"), "--start-state-fraction", "1.0",
+                              "--start-stages", "grasp", "--eval-from-start-states"])
+    record = json.loads(out["result_path"].read_text())
+    assert record["kind"] == "grasp_start_eval" and out["result_path"].name.startswith("grasp_start_eval-student-")
+    assert record["config"]["start_state_fraction"] == 1.0 and record["config"]["start_state_stages"] == ["grasp"]
+    assert set(record["metrics"]["success"]) == set(HANDS) == set(record["metrics"]["teacher_success"])
+    res = eval_cli.main(["--ckpt", str(out["metrics"]["checkpoint"]), "--hands", ",".join(HANDS),
+                         "--envs-per-hand", "2", "--episodes", "2", "--device", "cpu", "--allow-standin-retarget",
+                         "--from-start-states", "--results-dir", str(tmp_path / "res")])
+    saved = json.loads(res["result_path"].read_text())
+    assert saved["kind"] == "grasp_start_eval" and saved["metrics"]["objects"] == ["box"]
+    assert {h: saved["config"]["start_state_banks"][h]["states"] for h in HANDS} == \
+        {h: len(s) for h, s in zip(HANDS, states)}
+
+
+def test_scoring_from_grasps_needs_one_object(capsys):
+    from crossdex.rl import train_student
+
+    with pytest.raises(ConfigError, match="--eval-from-start-states needs one object .* not 2: 025_mug,054_softball"):
+        train_student.main(["--objects", "025_mug,054_softball", "--eval-from-start-states"])
+
+
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
     approach_report = approach_report_tool()
 

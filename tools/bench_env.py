@@ -20,7 +20,7 @@ import torch
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import CrossDexError
-from crossdex.objects.catalog import resolve_objects
+from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
 
@@ -122,7 +122,7 @@ def main() -> None:
                    help="one more setting to compare (scene overrides on top of --scene); repeat it")
     args = p.parse_args()
     try:
-        objects = ["box"] if args.object == "box" else resolve_objects(args.object)
+        objects = resolve_scene_objects(args.object)
         base = parse_overrides(args.scene, "--scene")
         variants = [{**base, **parse_overrides(v, "--variant")} for v in (args.variant or [[]])]
         for v in variants:

@@ -200,6 +200,11 @@ def resolve_objects(spec: str | list[str] | tuple[str, ...]) -> list[str]:
     return names
 
 
+def resolve_scene_objects(spec: str) -> list[str]:
+    """:func:`resolve_objects`, or ``["box"]`` for ``"box"`` (the primitive cube of tests and benchmarks)."""
+    return ["box"] if spec == "box" else resolve_objects(spec)
+
+
 # ------------------------------------------------------------------------------------------------ mesh
 
 

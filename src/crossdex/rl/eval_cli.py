@@ -3,8 +3,9 @@
 The checkpoint's env settings (objects, action space, observation flags) are read from the checkpoint itself;
 ``--object`` overrides the object(s). Teachers (``model_<iter>.pt``) write a ``teacher_eval`` JSON with the success
 rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``student_eval`` JSON per hand and object.
-``--from-start-states`` starts every episode from a captured grasp instead (``tools/capture_start_states.py``; a
-diagnostic: can the policy lift what it already holds?) and writes a ``grasp_start_eval`` JSON, kept out of tables.
+``--from-start-states`` (one object) starts every episode from a captured grasp instead
+(``tools/capture_start_states.py``; a diagnostic: can the policy lift what it already holds?) and writes a
+``grasp_start_eval`` JSON, kept out of tables.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from crossdex.envs import GraspEnv
 from crossdex.envs.start_states import bank_summary, parse_stages
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
-from crossdex.objects.catalog import resolve_objects
+from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--allow-standin-retarget", action="store_true")
     p.add_argument("--from-start-states", action="store_true",
-                   help="every episode starts from a captured grasp (teachers, one object; a diagnostic)")
+                   help="every episode starts from a captured grasp (one object; a diagnostic)")
     p.add_argument("--start-stages", default=None,
                    help="with --from-start-states: the captured stages to start from (comma-separated; "
                         "reach, approach, pregrasp, grasp; default pregrasp,grasp)")
@@ -63,14 +64,15 @@ def main(argv: list[str] | None = None) -> dict:
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
     saved = checkpoint_env(ckpt, args.ckpt)
     is_student = "student_state_dict" in ckpt
-    if is_student and args.from_start_states:
-        p.error("--from-start-states: teachers only (start states are captured per hand and object)")
     if args.object:
-        objects = ["box"] if args.object == "box" else resolve_objects(args.object)
+        objects = resolve_scene_objects(args.object)
     else:
         objects = list(saved["objects"])
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
+    if args.from_start_states and len(objects) > 1:
+        p.error(f"--from-start-states: one object (start states are captured per hand and object), not "
+                f"{len(objects)}: {','.join(objects)}; choose one with --object")
     env_keys, scene_keys = settings = saved_env_settings(saved)  # the physics and reward it was trained in
     per_object, skipped, banks = {o: {} for o in objects}, {}, {}
     for hand in resolve_hands(args.hands):
@@ -106,8 +108,10 @@ def main(argv: list[str] | None = None) -> dict:
         kind, what = "student_eval", f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}
     else:
-        kind, what = ("grasp_start_eval" if args.from_start_states else "teacher_eval"), f"{objects[0]}-eval"
+        kind, what = "teacher_eval", f"{objects[0]}-eval"
         metrics = {"object": objects[0], **common}
+    if args.from_start_states:
+        kind, what = "grasp_start_eval", f"{'student-' if is_student else ''}{objects[0]}-eval"
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
     print(f"result: {path}")

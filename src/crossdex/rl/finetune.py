@@ -120,11 +120,9 @@ def resolve_objects_arg(spec: str | None, saved_env: dict | None) -> list[str]:
         if saved_env is None:
             raise ConfigError("--object is needed when there is no --from checkpoint to take the objects from")
         return list(saved_env["objects"])
-    if spec == "box":
-        return ["box"]
-    from crossdex.objects.catalog import resolve_objects
+    from crossdex.objects.catalog import resolve_scene_objects
 
-    return resolve_objects(spec)
+    return resolve_scene_objects(spec)
 
 
 def ensure_retarget_net(hand: str, settings: dict[str, Any], allow_standin: bool) -> None:

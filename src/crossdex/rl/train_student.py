@@ -4,6 +4,11 @@ One batch holds every object x every training hand (per-world object variants); 
 observation (object point cloud, no object pose), each env's teacher the ``policy`` one. At the end the student and
 the teachers are evaluated per hand and object (training hands, then zero-shot on the unseen hands) and a
 ``student_eval`` JSON is written.
+
+With one object, ``--start-state-fraction`` starts a share of the training resets from captured states (the
+teachers' curriculum, ``tools/capture_start_states.py``), and ``--eval-from-start-states`` scores student and
+teachers from captured grasps instead of the rest pose (a diagnostic; a ``grasp_start_eval`` JSON, kept out of
+tables).
 """
 
 from __future__ import annotations
@@ -15,9 +20,10 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
+from crossdex.envs.start_states import parse_stages
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands
-from crossdex.objects.catalog import resolve_objects
+from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.paths import REPO_ROOT
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
@@ -30,7 +36,7 @@ from crossdex.rl.train_teacher import evaluation_hands
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--objects", default="ycb5", help="'all', 'ycb5' or a comma-separated list of YCB names")
+    p.add_argument("--objects", default="ycb5", help="'all', 'ycb5', a comma-separated list of YCB names (or 'box')")
     p.add_argument("--hands", default="shadow,allegro,svh,ability", help="training hands")
     p.add_argument("--envs", type=int, default=8192)
     p.add_argument("--iters", type=int, default=1000, help="total DAgger iterations (including resumed ones)")
@@ -48,8 +54,20 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no-teacher-eval", dest="teacher_eval", action="store_false",
                    help="skip scoring the teachers on the same protocol (the teacher -> student gap)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
+    p.add_argument("--start-state-fraction", type=float, default=0.0,
+                   help="one object: share of the training resets that start from a captured state (a curriculum)")
+    p.add_argument("--start-stages", default=None,
+                   help="stages of those states, comma-separated: reach, approach, pregrasp, grasp (default: all in "
+                        "training; pregrasp,grasp with --eval-from-start-states)")
+    p.add_argument("--eval-from-start-states", action="store_true",
+                   help="one object: the final evaluation starts every episode from a captured state (a diagnostic)")
     p.add_argument("--results-dir", type=Path, default=None)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    try:
+        args.start_stages = None if args.start_stages is None else parse_stages(args.start_stages)
+    except ValueError as exc:
+        p.error(f"--start-stages: {exc}")
+    return args
 
 
 def _env_settings(checkpoints: dict[str, Path]) -> tuple[dict, dict]:
@@ -71,10 +89,18 @@ def _env_settings(checkpoints: dict[str, Path]) -> tuple[dict, dict]:
 
 
 def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num_envs: int,
-             settings: tuple[dict, dict], success_steps: int = 60) -> GraspEnv:
+             settings: tuple[dict, dict], success_steps: int = 60, evaluation: bool = False) -> GraspEnv:
+    """The training env (``--start-state-fraction`` of its resets from captured states) or, with ``evaluation``,
+    an evaluation env (from captured states only with ``--eval-from-start-states``)."""
+    if evaluation:
+        fraction = 1.0 if args.eval_from_start_states else 0.0
+        stages = (args.start_stages or ("pregrasp", "grasp")) if args.eval_from_start_states else None
+    else:
+        fraction, stages = args.start_state_fraction, args.start_stages
     return env_from_settings(settings, num_envs=num_envs, hands=hands, objects=objects, device=args.device,
                              seed=args.seed, student_obs=True, success_steps=success_steps,
-                             allow_standin_retarget=args.allow_standin_retarget)
+                             allow_standin_retarget=args.allow_standin_retarget, start_state_fraction=fraction,
+                             start_state_stages=stages)
 
 
 def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: list[str], objects: list[str],
@@ -85,7 +111,7 @@ def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: li
     student, teachers, skipped = {o: {} for o in objects}, {o: {} for o in objects}, {}
     for hand in hands:
         try:
-            env = make_env(args, [hand], objects, envs_per_hand, settings, success_steps=30)
+            env = make_env(args, [hand], objects, envs_per_hand, settings, success_steps=30, evaluation=True)
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
@@ -94,7 +120,8 @@ def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: li
         if args.teacher_eval:
             policies.append((teachers, lambda obs, env=env: trainer.experts.actions(obs, env.object_index)))
         for table, policy in policies:
-            for obj, rate in evaluate_by_object(env, policy, args.eval_episodes, 30)[hand].items():
+            rates = evaluate_by_object(env, policy, args.eval_episodes, 30, rest_pose=not args.eval_from_start_states)
+            for obj, rate in rates[hand].items():
                 table[obj][hand] = rate
         env.close()
     return student, (teachers if args.teacher_eval else {}), skipped
@@ -109,8 +136,11 @@ def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
     t0 = time.time()
     hands = resolve_hands(args.hands)
-    objects = resolve_objects(args.objects)
+    objects = resolve_scene_objects(args.objects)
     tag = args.objects if args.objects in ("all", "ycb5") else f"{len(objects)}obj"
+    if args.eval_from_start_states and len(objects) > 1:
+        raise ConfigError(f"--eval-from-start-states needs one object (start states are captured per hand and "
+                          f"object), not {len(objects)}: {','.join(objects)}")
     run_dir = args.run_dir or REPO_ROOT / "runs" / "student" / tag
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = find_experts(objects, args.experts, args.teacher_runs)
@@ -146,8 +176,12 @@ def main(argv: list[str] | None = None) -> dict:
               "device": args.device, "experts": {o: str(p) for o, p in checkpoints.items()}, **settings[0],
               "scene": settings[1],
               "dagger": {k: v for k, v in cfg.__dict__.items() if k != "student"}, "student": cfg.student.to_dict(),
-              "resumed": args.resume}
-    path = write_result("student_eval", tag, metrics, config, device=args.device, wall_s=time.time() - t0,
+              "resumed": args.resume, "start_state_fraction": args.start_state_fraction,
+              "start_state_stages": None if args.start_stages is None else list(args.start_stages),
+              "from_start_states": args.eval_from_start_states}
+    kind = "grasp_start_eval" if args.eval_from_start_states else "student_eval"
+    what = f"student-{tag}" if args.eval_from_start_states else tag
+    path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
     print(f"student success: {metrics['success']}\nteacher success: {metrics['teacher_success']}\nresult: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": run_dir}
