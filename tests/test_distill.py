@@ -77,6 +77,18 @@ def test_objects_without_teacher_are_refused(distilled):
         find_experts(["025_mug", "031_spoon"], registry=root / "no-experts.yaml", runs=root / "teachers")
 
 
+def test_teacher_labels_are_the_clipped_actions_each_env_would_execute():
+    from tensordict import TensorDict
+
+    from crossdex.rl.experts import ExpertSet
+
+    experts = ExpertSet.__new__(ExpertSet)  # two stand-in teachers: 3x and -0.5x their observation
+    experts.actors = [lambda o: 3.0 * o["policy"], lambda o: -0.5 * o["policy"]]
+    obs = TensorDict({"policy": torch.tensor([[0.2, 0.5], [0.2, 0.5], [4.0, -1.0]])}, batch_size=[3])
+    labels = experts.actions(obs, torch.tensor([0, 1, 1]))
+    torch.testing.assert_close(labels, torch.tensor([[0.6, 1.0], [-0.1, -0.25], [-1.0, 0.5]]))
+
+
 def test_behaviour_cloning_fits_teacher_labels():
     """The student regresses fixed (observation, teacher action) pairs: the MSE falls by more than half."""
     from crossdex.rl.dagger import DaggerCfg, DaggerTrainer

@@ -34,6 +34,11 @@ def git_commit() -> str:
         return "none"
 
 
+# The code this process runs: read once, when it starts (its first import of this module), so a run that outlives a
+# commit or an edit of the tree still names the code it ran.
+COMMIT_AT_START = git_commit()
+
+
 def device_name(device: str) -> str:
     """The device as torch reports it (``NVIDIA H100 80GB HBM3``) or ``cpu``."""
     if str(device).startswith("cuda"):
@@ -50,7 +55,7 @@ def write_result(kind: str, what: str, metrics: dict[str, Any], config: dict[str
     record = {
         "kind": kind,
         "command": command or shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]),
-        "commit": git_commit(),
+        "commit": COMMIT_AT_START,
         "device": device_name(device),
         "date": now.isoformat(timespec="seconds"),
         "wall_s": round(wall_s, 3),

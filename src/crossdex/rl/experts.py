@@ -79,7 +79,9 @@ def load_teacher_actor(ckpt_path: Path, obs: TensorDict, num_actions: int, devic
 
 
 class ExpertSet:
-    """One frozen teacher per object; ``actions(obs, object_index)`` asks each env's own teacher."""
+    """One frozen teacher per object; ``actions(obs, object_index)`` asks each env's own teacher for the action the
+    env would execute: its deterministic mean clipped to [-1, 1], as the env clips every action (a label beyond
+    the bounds would only weigh down the regression)."""
 
     def __init__(self, checkpoints: dict[str, Path], objects: list[str], obs: TensorDict, num_actions: int,
                  device: str, env_settings: dict):
@@ -99,4 +101,4 @@ class ExpertSet:
             if out is None:
                 out = torch.zeros(obs.batch_size[0], a.shape[-1], device=a.device)
             out[ids] = a
-        return out
+        return out.clamp(-1.0, 1.0)
