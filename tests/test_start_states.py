@@ -268,3 +268,15 @@ def test_eval_start_stages_are_checked_before_anything_loads(argv, message, caps
         eval_cli.main(["--ckpt", "unused.pt", *argv])
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_start_stages_option_defaults_to_the_hand_at_the_object():
+    from crossdex.envs.start_states import start_stages_option
+
+    assert start_stages_option(None, True) == ("pregrasp", "grasp")
+    assert start_stages_option("reach,approach", True) == ("reach", "approach")
+    assert start_stages_option(None, False) is None
+    with pytest.raises(ValueError, match="--start-stages: only with --from-start-states"):
+        start_stages_option("grasp", False)
+    with pytest.raises(ValueError, match="--start-stages: stages 'lift': choose from reach"):
+        start_stages_option("lift", True)

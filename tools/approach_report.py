@@ -29,6 +29,7 @@ from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.rewards import near_object
 from crossdex.envs.scripted_grasp import power_grasp_actions
+from crossdex.envs.start_states import start_stages_option
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 from crossdex.scene.ik import reach
 
@@ -176,6 +177,9 @@ def main(argv: list[str] | None = None) -> dict:
     add_rollout_args(p, envs_per_hand=8)
     p.add_argument("--pose-step", type=int, default=100, help="the step at which the palm pose is reported")
     p.add_argument("--from-start-states", action="store_true", help="start from the captured start states")
+    p.add_argument("--start-stages", default=None,
+                   help="with --from-start-states: the captured stages to start from (comma-separated; reach, "
+                        "approach, pregrasp, grasp; default pregrasp,grasp)")
     p.add_argument("--script-finish", type=int, default=None, metavar="STEP",
                    help="from this step the script closes the hand where the policy left it and lifts")
     args = p.parse_args(argv)
@@ -185,10 +189,16 @@ def main(argv: list[str] | None = None) -> dict:
     if args.script_finish is not None and not 0 <= args.script_finish <= args.steps - CLOSE_STEPS - LIFT_STEPS:
         p.error(f"--script-finish {args.script_finish} must be in [0, --steps - {CLOSE_STEPS + LIFT_STEPS} = "
                 f"{args.steps - CLOSE_STEPS - LIFT_STEPS}] so the close and the lift fit in")
-    ckpt, hands, env, policy = rollout_inputs(p, args, start_state_fraction=1.0 if args.from_start_states else 0.0)
+    try:
+        stages = start_stages_option(args.start_stages, args.from_start_states)
+    except ValueError as exc:
+        p.error(str(exc))
+    ckpt, hands, env, policy = rollout_inputs(p, args, start_state_fraction=1.0 if args.from_start_states else 0.0,
+                                              start_state_stages=stages)
     per_hand = rollout_approach(env, policy, args.steps, args.pose_step, args.script_finish)
     return report_per_hand("approach_report", args, ckpt, env, hands, per_hand, t0, pose_step=args.pose_step,
                            from_start_states=args.from_start_states, script_finish=args.script_finish,
+                           start_state_stages=None if stages is None else list(stages),
                            finish_phases={"close_steps": CLOSE_STEPS, "lift_steps": LIFT_STEPS},
                            success_steps=int(env.success_steps))
 

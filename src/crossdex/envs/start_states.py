@@ -149,6 +149,24 @@ def parse_stages(text: str) -> tuple[str, ...]:
     return check_stages(tuple(s.strip() for s in text.split(",") if s.strip()))
 
 
+# What a diagnostic from captured states starts from unless told: the hand at the object, open or closed.
+EVAL_STAGES = ("pregrasp", "grasp")
+
+
+def start_stages_option(text: str | None, from_start_states: bool) -> tuple[str, ...] | None:
+    """A tool's ``--start-stages`` (``text``) with its ``--from-start-states``: the stages (default
+    :data:`EVAL_STAGES`), or None without ``--from-start-states``; a ValueError for bad names or stages without
+    start states."""
+    if not from_start_states:
+        if text is not None:
+            raise ValueError("--start-stages: only with --from-start-states")
+        return None
+    try:
+        return parse_stages(text) if text is not None else EVAL_STAGES
+    except ValueError as exc:
+        raise ValueError(f"--start-stages: {exc}") from None
+
+
 def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
                          rounds: int = 1, stages: tuple[str, ...] = ("grasp",)) -> list[StartStates]:
     """Per hand of ``env``, states of ``script`` at each of ``stages`` (:data:`STAGES`; default: the closed hand at

@@ -17,7 +17,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.start_states import bank_summary, parse_stages
+from crossdex.envs.start_states import bank_summary, start_stages_option
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
@@ -54,12 +54,10 @@ def main(argv: list[str] | None = None) -> dict:
                         "reach, approach, pregrasp, grasp; default pregrasp,grasp)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
-    if args.start_stages is not None and not args.from_start_states:
-        p.error("--start-stages: only with --from-start-states")
     try:
-        stages = parse_stages(args.start_stages or "pregrasp,grasp") if args.from_start_states else None
+        stages = start_stages_option(args.start_stages, args.from_start_states)
     except ValueError as exc:
-        p.error(f"--start-stages: {exc}")
+        p.error(str(exc))
     t0 = time.time()
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
     saved = checkpoint_env(ckpt, args.ckpt)

@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.start_states import parse_stages
+from crossdex.envs.start_states import EVAL_STAGES, parse_stages
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
@@ -94,7 +94,7 @@ def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num
     an evaluation env (from captured states only with ``--eval-from-start-states``)."""
     if evaluation:
         fraction = 1.0 if args.eval_from_start_states else 0.0
-        stages = (args.start_stages or ("pregrasp", "grasp")) if args.eval_from_start_states else None
+        stages = (args.start_stages or EVAL_STAGES) if args.eval_from_start_states else None
     else:
         fraction, stages = args.start_state_fraction, args.start_stages
     return env_from_settings(settings, num_envs=num_envs, hands=hands, objects=objects, device=args.device,
