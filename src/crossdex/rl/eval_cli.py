@@ -103,13 +103,12 @@ def main(argv: list[str] | None = None) -> dict:
     if banks:
         config["start_state_banks"], config["start_state_stages"] = banks, list(stages)
     if is_student:
-        kind, what = "student_eval", f"{len(objects)}obj-eval"
+        what = f"student-{objects[0]}-eval" if args.from_start_states else f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}
     else:
-        kind, what = "teacher_eval", f"{objects[0]}-eval"
+        what = f"{objects[0]}-eval"
         metrics = {"object": objects[0], **common}
-    if args.from_start_states:
-        kind, what = "grasp_start_eval", f"{'student-' if is_student else ''}{objects[0]}-eval"
+    kind = "grasp_start_eval" if args.from_start_states else ("student_eval" if is_student else "teacher_eval")
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
     print(f"result: {path}")
