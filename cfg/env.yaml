@@ -11,8 +11,14 @@ retarget_objective: dexpilot             # which trained retarget network to loa
 allow_standin_retarget: false            # true: fall back to a linear stand-in when no network exists (tests)
 action_moving_average: 0.1               # targets = a * new + (1 - a) * previous, arm and hand (official CrossDex: 0.1)
 arm_action: absolute                     # absolute: arm targets scaled to the joint limits (paper); delta: each step
-                                         # adds arm_delta_scale * a to the arm targets (no smoothing; docs/training.md)
-arm_delta_scale: 0.05                    # rad per control step at arm action 1 (arm_action: delta)
+                                         # adds arm_delta_scale * a to the arm targets (no smoothing; docs/training.md);
+                                         # cartesian: a is a palm twist in the arm base frame, through damped least
+                                         # squares to joint steps (no smoothing; crossdex.envs.arm_control)
+arm_delta_scale: 0.05                    # rad per control step at arm action 1 (arm_action: delta); the largest
+                                         # joint step per control step (cartesian)
+arm_linear_scale: 0.01                   # m per control step of the palm at arm action 1 (arm_action: cartesian)
+arm_angular_scale: 0.05                  # rad per control step of the palm at arm action 1 (arm_action: cartesian)
+arm_ik_damping: 1.0e-3                   # damping of the least squares (arm_action: cartesian)
 obs_hand_dof: false                      # add hand joint positions, padded to the largest hand (baselines)
 obs_embodiment_label: false              # add a one-hot hand label over cfg/hands (MT-Raw-OA/-O)
 obs_mount_offset: false                  # add the sampled mount offset (ablation)

@@ -228,10 +228,12 @@ def test_bad_config_key_is_rejected():
         load_env_cfg(action_mode="joint")
     with pytest.raises(ConfigError, match="object_point 'top'"):
         load_env_cfg(reward={"object_point": "top"})
-    with pytest.raises(ConfigError, match="arm_action 'relative' is not one of absolute, delta"):
+    with pytest.raises(ConfigError, match="arm_action 'relative' is not one of absolute, delta, cartesian"):
         load_env_cfg(arm_action="relative")
     with pytest.raises(ConfigError, match="arm_delta_scale 0.0 must be > 0"):
         load_env_cfg(arm_delta_scale=0.0)
+    with pytest.raises(ConfigError, match=r"arm_linear_scale -0.01 must be > 0 \(m per step"):
+        load_env_cfg(arm_linear_scale=-0.01)
 
 
 def test_delta_arm_actions_step_the_arm_targets_and_hold_them_at_zero():
@@ -259,6 +261,62 @@ def test_delta_arm_actions_step_the_arm_targets_and_hold_them_at_zero():
         torch.testing.assert_close(now, scale_to_limits(want[sl], g.arm_lo, g.arm_hi), atol=1e-5, rtol=0)
     absolute = make_env()
     torch.testing.assert_close(absolute.arm_actions_for(want), want)
+
+
+def test_palm_jacobian_is_mujocos_site_jacobian_in_the_base_frame():
+    from crossdex.envs.arm_control import joint_step
+    from crossdex.utils.math import quat_apply
+
+    env = make_env(arm_action="cartesian", mount_noise_std=0.0)  # the CPU model below has the nominal mount
+    for g in env.groups:
+        J = env._palm_jacobian(g)
+        m, d = g.mjm, mujoco.MjData(g.mjm)
+        d.qpos[:] = g.qpos[0].numpy()
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, g.palm_site)
+        to_base = lambda cols: quat_apply(env._base_quat_inv.expand(6, 4),  # noqa: E731
+                                          torch.tensor(cols[:, g.arm_dadr.numpy()].T, dtype=torch.float32)).T
+        torch.testing.assert_close(J[0], torch.cat([to_base(jacp), to_base(jacr)]), atol=1e-5, rtol=0)
+    twist = torch.tensor([[0.0, 0.3, 0.0, 0.0, 0.0, 0.0]])
+    dq = joint_step(J[:1], twist, 1e-3, max_step=0.05)
+    assert dq.abs().max() == pytest.approx(0.05)  # a big twist is scaled to the largest joint step
+    assert torch.cosine_similarity(dq, joint_step(J[:1], twist, 1e-3, max_step=1e3)).item() == pytest.approx(1.0)
+
+
+def test_cartesian_arm_actions_hold_at_zero_and_move_the_palm_along_the_twist():
+    from crossdex.utils.math import quat_apply
+
+    env = make_env(arm_action="cartesian", arm_linear_scale=0.01)
+    arm = lambda: [t[:, :6].clone() for t in env.targets]  # noqa: E731
+    a = torch.zeros(env.num_envs, env.num_actions)
+    before = arm()
+    env.step(a)
+    for now, was in zip(arm(), before):
+        torch.testing.assert_close(now, was)
+    for _ in range(20):  # let the arm settle on its targets
+        env.step(a)
+    up = quat_apply(env._base_quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # world up in the base frame
+    palm = lambda: env.state()["palm"].clone()  # noqa: E731
+    start = palm()
+    a[:, :3] = 0.5 * up
+    for _ in range(10):  # 10 steps of 5 mm up
+        env.step(a)
+    a[:] = 0.0
+    for _ in range(20):
+        env.step(a)
+    moved = palm() - start
+    assert bool((moved[:, 2] > 0.03).all()), moved[:, 2]
+    assert bool((moved[:, :2].norm(dim=-1) < 0.5 * moved[:, 2]).all()), moved
+    # arm_actions_for gives the twist of the joint step towards wanted targets, per unit of action
+    want = torch.cat([t for t in arm()]) + 0.001
+    from crossdex.envs.actions import unscale_from_limits
+    want = torch.cat([unscale_from_limits(want[sl], g.arm_lo, g.arm_hi) for sl, g in zip(env.slices, env.groups)])
+    got = env.arm_actions_for(want)
+    J = torch.cat([env._palm_jacobian(g) for g in env.groups])
+    expected = (J @ torch.full((env.num_envs, 6, 1), 0.001)).squeeze(-1) / env._twist_scale
+    torch.testing.assert_close(got, expected.clamp(-1, 1), atol=1e-4, rtol=1e-3)
 
 
 def test_multi_object_batch_gives_each_env_its_own_object_and_cloud():

@@ -12,7 +12,7 @@ from crossdex.paths import CFG_DIR
 from crossdex.scene.variants import check_scales
 
 ACTION_MODES = ("eigengrasp", "raw")
-ARM_ACTIONS = ("absolute", "delta")
+ARM_ACTIONS = ("absolute", "delta", "cartesian")
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,9 @@ class GraspEnvCfg:
     action_moving_average: float = 0.1
     arm_action: str = "absolute"
     arm_delta_scale: float = 0.05
+    arm_linear_scale: float = 0.01
+    arm_angular_scale: float = 0.05
+    arm_ik_damping: float = 1e-3
     obs_hand_dof: bool = False
     obs_embodiment_label: bool = False
     obs_mount_offset: bool = False
@@ -57,8 +60,11 @@ class GraspEnvCfg:
             raise ConfigError(f"num_envs {self.num_envs} is smaller than the number of hands ({len(self.hands)})")
         if self.arm_action not in ARM_ACTIONS:
             raise ConfigError(f"arm_action {self.arm_action!r} is not one of {', '.join(ARM_ACTIONS)}")
-        if not self.arm_delta_scale > 0.0:
-            raise ConfigError(f"arm_delta_scale {self.arm_delta_scale} must be > 0 (rad per step at action 1)")
+        for name, unit in (("arm_delta_scale", "rad"), ("arm_linear_scale", "m"), ("arm_angular_scale", "rad")):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f"{name} {getattr(self, name)} must be > 0 ({unit} per step at action 1)")
+        if not self.arm_ik_damping >= 0.0:
+            raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be >= 0")
         if not 0.0 < self.action_moving_average <= 1.0:
             raise ConfigError(f"action_moving_average {self.action_moving_average} must be in (0, 1]")
         for name in ("friction_range", "mass_range"):

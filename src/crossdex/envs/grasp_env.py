@@ -5,7 +5,8 @@ own worlds (:class:`HandGroup`). Everything is a torch tensor on ``cfg.device``.
 
 Step order (``step``):
 1. clip actions to [-1, 1]; arm targets scaled to the joint limits (``arm_action: delta``: the arm targets move by
-   ``arm_delta_scale * a`` instead, unsmoothed); hand targets from eigengrasps through the hand's retarget network
+   ``arm_delta_scale * a`` instead, unsmoothed; ``cartesian``: by the joint step of a palm twist,
+   :mod:`crossdex.envs.arm_control`); hand targets from eigengrasps through the hand's retarget network
    (or raw), clamped; targets smoothed with the moving average; written to ``ctrl``;
 2. ``substeps`` physics steps per hand, then kinematics, so poses below match the new ``qpos``;
 3. reward terms, success counter, terminations (success, object fell) and time-outs;
@@ -35,12 +36,14 @@ except ImportError:  # pragma: no cover
     VecEnv = object  # type: ignore[misc,assignment]
 
 from crossdex.envs.actions import EigengraspActions, load_retargeter, scale_to_limits, unscale_from_limits
+from crossdex.envs.arm_control import joint_step, palm_jacobian, twist_scales
 from crossdex.envs.buffer_monitor import BufferMonitor
 from crossdex.envs.config import GraspEnvCfg
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
 from crossdex.envs.rewards import fall_term, lifted, reward_terms
 from crossdex.envs.start_states import StartStates, load_start_states
+from crossdex.errors import ConfigError
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.utils.math import quat_apply, quat_conj, quat_mul
@@ -92,6 +95,9 @@ class GraspEnv(VecEnv):
         base_quat = torch.tensor(self.scene.arm_base_quat, device=self.device, dtype=torch.float32)
         self._base_pos, self._base_quat_inv = base_pos, quat_conj(base_quat)
         self._object_start = torch.tensor(self.scene.object_pos, device=self.device, dtype=torch.float32)
+        self._twist_scale = twist_scales(cfg.arm_linear_scale, cfg.arm_angular_scale, self.device)
+        if cfg.arm_action == "cartesian" and not all(g.arm_is_hinge for g in self.groups):
+            raise ConfigError("arm_action cartesian needs hinge arm joints; the scene's arm has others")
         self._reset_hand_q = [self._rest_hand_pose(g) for g in self.groups]
         self.points = None  # (num_objects, 4096, 3) object-frame surface points
         if cfg.student_obs:
@@ -213,8 +219,8 @@ class GraspEnv(VecEnv):
         alpha = self.cfg.action_moving_average
         for i, g in enumerate(self.groups):
             a, prev = actions[self.slices[i]], self.targets[i]
-            if self.cfg.arm_action == "delta":  # unsmoothed: the step is the action
-                arm = prev[:, :NUM_ARM] + self.cfg.arm_delta_scale * a[:, :NUM_ARM]
+            if self.cfg.arm_action != "absolute":  # unsmoothed: the step is the action
+                arm = prev[:, :NUM_ARM] + self._arm_step(i, g, a[:, :NUM_ARM])
                 arm = torch.minimum(torch.maximum(arm, g.arm_lo), g.arm_hi)
             else:
                 arm = alpha * scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi) + (1.0 - alpha) * prev[:, :NUM_ARM]
@@ -222,14 +228,31 @@ class GraspEnv(VecEnv):
             prev.copy_(torch.cat([arm, hand], dim=-1))
             g.ctrl.copy_(prev)
 
+    def _palm_jacobian(self, g: HandGroup) -> torch.Tensor:
+        return palm_jacobian(g.xanchor[:, g.arm_jid], g.xaxis[:, g.arm_jid], g.site_xpos[:, g.palm_site],
+                             self._base_quat_inv)
+
+    def _arm_step(self, i: int, g: HandGroup, a_arm: torch.Tensor) -> torch.Tensor:
+        """The arm targets' step (rad) of group ``i`` for arm actions ``a_arm`` (``delta`` or ``cartesian``)."""
+        if self.cfg.arm_action == "delta":
+            return self.cfg.arm_delta_scale * a_arm
+        return joint_step(self._palm_jacobian(g), a_arm * self._twist_scale, self.cfg.arm_ik_damping,
+                          self.cfg.arm_delta_scale)
+
     def arm_actions_for(self, arm_targets: torch.Tensor) -> torch.Tensor:
         """The normalised arm actions (num_envs, 6) that drive every env's arm targets towards ``arm_targets``
         (normalised to the joint limits, as absolute arm actions are): those targets themselves with
-        ``arm_action: absolute``, the step towards them, clipped to [-1, 1], with ``delta`` (scripted controllers)."""
+        ``arm_action: absolute``; with ``delta`` the joint step towards them and with ``cartesian`` the palm twist
+        of that step (to first order), clipped to [-1, 1] (scripted controllers)."""
         if self.cfg.arm_action == "absolute":
             return arm_targets
-        steps = [(scale_to_limits(arm_targets[self.slices[i]], g.arm_lo, g.arm_hi) - self.targets[i][:, :NUM_ARM])
-                 / self.cfg.arm_delta_scale for i, g in enumerate(self.groups)]
+        steps = []
+        for i, g in enumerate(self.groups):
+            dq = scale_to_limits(arm_targets[self.slices[i]], g.arm_lo, g.arm_hi) - self.targets[i][:, :NUM_ARM]
+            if self.cfg.arm_action == "delta":
+                steps.append(dq / self.cfg.arm_delta_scale)
+            else:
+                steps.append((self._palm_jacobian(g) @ dq[..., None]).squeeze(-1) / self._twist_scale)
         return torch.cat(steps).clamp(-1.0, 1.0)
 
     # ----------------------------------------------------------------------------------------- step
@@ -343,7 +366,7 @@ class GraspEnv(VecEnv):
         self.actions[env_ids] = 0.0
         for ids, actions in from_grasp:
             self.actions[ids] = actions
-            if self.cfg.arm_action == "delta":  # the bank's arm actions are absolute; a held grasp's step is 0
+            if self.cfg.arm_action != "absolute":  # the bank's arm actions are absolute; a held grasp's step is 0
                 self.actions[ids, :NUM_ARM] = 0.0
         for v in self.episode_sums.values():
             v[env_ids] = 0.0

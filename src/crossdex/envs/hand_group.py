@@ -61,7 +61,9 @@ class HandGroup:
         self.arm_dadr, self.hand_dadr = dadr(self.info.arm_joints), dadr(self.info.hand_joints)
         ranges = torch.tensor(m.jnt_range, dtype=torch.float32, device=dev)
         jid = lambda names: torch.tensor([m.joint(n).id for n in names], device=dev)  # noqa: E731
-        self.arm_lo, self.arm_hi = ranges[jid(self.info.arm_joints)].T
+        self.arm_jid = jid(self.info.arm_joints)
+        self.arm_is_hinge = bool((m.jnt_type[self.arm_jid.cpu().numpy()] == mujoco.mjtJoint.mjJNT_HINGE).all())
+        self.arm_lo, self.arm_hi = ranges[self.arm_jid].T
         self.hand_lo, self.hand_hi = ranges[jid(self.info.hand_joints)].T
         # Which hand joints (registry order) have an actuator, in actuator order after the 6 arm ones.
         driven = self.info.actuators[len(self.info.arm_joints):]
@@ -82,6 +84,7 @@ class HandGroup:
         self.qpos, self.qvel, self.ctrl = v(d.qpos), v(d.qvel), v(d.ctrl)
         self.qacc_warmstart = v(d.qacc_warmstart)
         self.site_xpos, self.xpos, self.xquat, self.xipos = v(d.site_xpos), v(d.xpos), v(d.xquat), v(d.xipos)
+        self.xanchor, self.xaxis = v(d.xanchor), v(d.xaxis)  # joint anchors and axes (cartesian arm actions)
         # Object centre of mass in its own frame, (1 or num_envs, 3): one row per world with object variants.
         self.obj_com_local = v(self.sim.model.body_ipos)[:, self.obj_body]
         self.body_pos = v(self.sim.model.body_pos)  # (num_envs, nbody, 3): per-world mount offsets
