@@ -132,6 +132,23 @@ def test_start_state_stages_choose_the_resets_of_a_mixed_bank(captured, monkeypa
         box_env(8, start_state_fraction=1.0, start_state_stages=["reach"])
 
 
+def test_an_upward_cartesian_twist_lifts_the_box_from_the_captured_grasps(captured, monkeypatch):
+    """With ``arm_action: cartesian`` the lift is one constant action: the grasp's hand action and a world-up twist."""
+    from crossdex.utils.math import quat_apply
+
+    cache, _ = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    env = box_env(8, start_state_fraction=1.0, start_state_stages=["grasp"], arm_action="cartesian")
+    start = env.state()["height"].clone()
+    a = env.actions.clone()  # the grasps' own hand actions; arm 0 (hold)
+    a[:, :3] = 0.5 * quat_apply(env._base_quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # 5 mm up per step
+    for _ in range(40):
+        _, _, done, _ = env.step(a)
+        assert not done.any()
+    lifted = env.state()["height"] - start
+    assert float(lifted.max()) > 0.1, lifted  # the palm rose 0.2 m; the box went with it in some worlds
+
+
 @pytest.mark.parametrize("overrides, match", [
     ({"start_state_fraction": 1.5}, "start_state_fraction 1.5 must be in"),
     ({"start_state_fraction": 0.5, "objects": ["box", "025_mug"]}, "needs one object at one scale"),
