@@ -418,3 +418,15 @@ def test_buffer_monitor_counts_dropped_contacts_and_reports_peak_usage():
                   for _ in range(3))
     assert dropped > 0  # one contact per world cannot hold a box on a table: every step reports it
     assert tiny.buffers.report()["allegro"]["peak_contacts_of_naconmax"] > 1.0  # detected, not all kept
+
+
+def test_an_evaluation_without_numbers_is_refused():
+    from crossdex.errors import CrossDexError
+    from crossdex.rl.evaluate import check_evaluated
+
+    hands = ["shadow", "allegro", "leap"]
+    check_evaluated(hands, {"leap": "no retarget network"}, required=("shadow", "allegro"))  # a test hand may be
+    with pytest.raises(CrossDexError, match="evaluation failed for hand 'allegro': no retarget network"):
+        check_evaluated(hands, {"allegro": "no retarget network"}, required=("shadow", "allegro"))
+    with pytest.raises(CrossDexError, match="evaluation failed for hand 'shadow': unknown key"):
+        check_evaluated(hands, {h: "unknown key" for h in hands})

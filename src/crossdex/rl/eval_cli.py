@@ -25,7 +25,7 @@ from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
-from crossdex.rl.evaluate import evaluate_by_object
+from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
 from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 
@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> dict:
             per_object[obj][hand] = rate
         print(f"{hand}: success {[round(per_object[o][hand], 3) for o in objects]} on {objects}")
         env.close()
+    check_evaluated(resolve_hands(args.hands), skipped)
     success = {h: sum(per_object[o][h] for o in objects) / len(objects)
                for h in resolve_hands(args.hands) if h not in skipped}
     common = {"iterations": int(ckpt["iter"]) + 1, "episodes_per_hand": args.episodes, "success": success,

@@ -11,8 +11,17 @@ from typing import Callable
 import torch
 
 from crossdex.envs import GraspEnv
+from crossdex.errors import CrossDexError
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
+
+
+def check_evaluated(hands: list[str], skipped: dict[str, str], required: tuple[str, ...] = ()) -> None:
+    """Refuse an evaluation that skipped every hand, or a ``required`` one (a hand the policy trained with), instead
+    of writing a result without numbers; a test hand without its retarget net may be skipped."""
+    missing = [h for h in hands if h in skipped and (h in required or len(skipped) == len(hands))]
+    if missing:
+        raise CrossDexError(f"evaluation failed for hand {missing[0]!r}: {skipped[missing[0]]}")
 
 
 @dataclass

@@ -28,7 +28,7 @@ from crossdex.paths import REPO_ROOT
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
-from crossdex.rl.evaluate import evaluate_by_object
+from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
 from crossdex.rl.train_teacher import evaluation_hands
@@ -124,6 +124,7 @@ def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: li
             for obj, rate in rates[hand].items():
                 table[obj][hand] = rate
         env.close()
+    check_evaluated(hands, skipped)
     return student, (teachers if args.teacher_eval else {}), skipped
 
 

@@ -29,7 +29,7 @@ from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
 from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_train_cfg
-from crossdex.rl.evaluate import evaluate_outcomes
+from crossdex.rl.evaluate import check_evaluated, evaluate_outcomes
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
 from crossdex.rl.runner import CrossDexRunner
@@ -106,10 +106,10 @@ def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[s
     return resolve_hands(args.eval_hands)
 
 
-def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int
+def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int, train_hands: list[str]
                    ) -> tuple[dict[str, dict[str, float]], dict[str, str]]:
-    """Success and fall rate per hand (30-step criterion); a hand whose env cannot be built (no retarget net) is
-    reported instead."""
+    """Success and fall rate per hand (30-step criterion); a test hand whose env cannot be built (no retarget net)
+    is reported instead, a training hand that cannot be is an error."""
     outcomes, skipped = {}, {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
@@ -120,6 +120,7 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             continue
         outcomes.update(evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30))
         eval_env.close()
+    check_evaluated(hands, skipped, required=tuple(train_hands))
     return outcomes, skipped
 
 
@@ -230,7 +231,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
 
     policy = runner.get_inference_policy(device=args.device)
     outcomes, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
-                                       args.eval_envs or min(512, max(1, args.envs // len(hands))))
+                                       args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
     success = {h: r["success"] for h, r in outcomes.items()}
     artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
     metrics = {"object": args.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
