@@ -236,16 +236,23 @@ def test_bad_config_key_is_rejected():
         load_env_cfg(arm_linear_scale=-0.01)
 
 
+def assert_zero_holds_the_arm_targets(env: GraspEnv):
+    """Step ``env`` once with action 0 and check that the arm targets stayed put; returns a getter of them."""
+    arm = lambda: [t[:, :6].clone() for t in env.targets]  # noqa: E731
+    before = arm()
+    env.step(torch.zeros(env.num_envs, env.num_actions))
+    for now, was in zip(arm(), before):
+        torch.testing.assert_close(now, was)  # action 0 holds the arm where it is
+    return arm
+
+
 def test_delta_arm_actions_step_the_arm_targets_and_hold_them_at_zero():
     from crossdex.envs.actions import scale_to_limits, unscale_from_limits
 
     env = make_env(arm_action="delta", arm_delta_scale=0.05)
-    arm = lambda: [t[:, :6].clone() for t in env.targets]  # noqa: E731
+    arm = assert_zero_holds_the_arm_targets(env)
     a = torch.zeros(env.num_envs, env.num_actions)
     before = arm()
-    env.step(a)
-    for now, was in zip(arm(), before):
-        torch.testing.assert_close(now, was)  # action 0 holds the arm where it is
     a[:, 0], a[:, 3] = 1.0, -0.5
     env.step(a)
     step = torch.tensor([0.05, 0.0, 0.0, -0.025, 0.0, 0.0])
@@ -286,15 +293,12 @@ def test_palm_jacobian_is_mujocos_site_jacobian_in_the_base_frame():
 
 
 def test_cartesian_arm_actions_hold_at_zero_and_move_the_palm_along_the_twist():
+    from crossdex.envs.actions import unscale_from_limits
     from crossdex.utils.math import quat_apply
 
     env = make_env(arm_action="cartesian", arm_linear_scale=0.01)
-    arm = lambda: [t[:, :6].clone() for t in env.targets]  # noqa: E731
+    arm = assert_zero_holds_the_arm_targets(env)
     a = torch.zeros(env.num_envs, env.num_actions)
-    before = arm()
-    env.step(a)
-    for now, was in zip(arm(), before):
-        torch.testing.assert_close(now, was)
     for _ in range(20):  # let the arm settle on its targets
         env.step(a)
     up = quat_apply(env._base_quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # world up in the base frame
@@ -310,9 +314,7 @@ def test_cartesian_arm_actions_hold_at_zero_and_move_the_palm_along_the_twist():
     assert bool((moved[:, 2] > 0.03).all()), moved[:, 2]
     assert bool((moved[:, :2].norm(dim=-1) < 0.5 * moved[:, 2]).all()), moved
     # arm_actions_for gives the twist of the joint step towards wanted targets, per unit of action
-    want = torch.cat([t for t in arm()]) + 0.001
-    from crossdex.envs.actions import unscale_from_limits
-    want = torch.cat([unscale_from_limits(want[sl], g.arm_lo, g.arm_hi) for sl, g in zip(env.slices, env.groups)])
+    want = torch.cat([unscale_from_limits(t + 0.001, g.arm_lo, g.arm_hi) for t, g in zip(arm(), env.groups)])
     got = env.arm_actions_for(want)
     J = torch.cat([env._palm_jacobian(g) for g in env.groups])
     expected = (J @ torch.full((env.num_envs, 6, 1), 0.001)).squeeze(-1) / env._twist_scale

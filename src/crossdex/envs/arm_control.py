@@ -5,8 +5,9 @@
 ``w = arm_angular_scale * a[3:6]`` (rad per control step). The arm targets move by
 ``dq = J^T (J J^T + damping I)^-1 [v; w]``, with ``J`` the palm's 6x6 Jacobian over the arm's hinge joints at the
 current state, scaled down (direction kept) where a joint would move more than ``arm_delta_scale``. The rest pose
-(arm stretched out) is close to singular, so there some twists move the palm little until the arm bends. Not in the paper: with it "move the palm towards the object" and "lift" are single directions of the
-action space instead of configuration-dependent joint combinations (docs/training.md).
+(arm stretched out) is close to singular, so there some twists move the palm little until the arm bends. Not in the
+paper: with it "move the palm towards the object" and "lift" are single directions of the action space instead of
+configuration-dependent joint combinations (docs/training.md).
 """
 
 from __future__ import annotations
@@ -24,11 +25,9 @@ def palm_jacobian(anchor: torch.Tensor, axis: torch.Tensor, site: torch.Tensor,
     ``site`` (n, 3): the palm site's world position; ``world_to_base`` (4,): the quaternion from world to base frame.
     Column ``j`` is ``[axis_j x (site - anchor_j); axis_j]``.
     """
+    to_base = lambda v: quat_apply(world_to_base.expand(*v.shape[:-1], 4), v)  # noqa: E731
     linear = torch.cross(axis, site[:, None] - anchor, dim=-1)
-    columns = torch.cat([linear, axis], dim=1)  # (n, 12, 3): 6 linear, then 6 angular columns
-    columns = quat_apply(world_to_base.expand(*columns.shape[:-1], 4), columns)
-    n = anchor.shape[1]
-    return torch.cat([columns[:, :n].transpose(1, 2), columns[:, n:].transpose(1, 2)], dim=1)
+    return torch.cat([to_base(linear), to_base(axis)], dim=-1).transpose(1, 2)  # (n, joint, 6) -> (n, 6, joint)
 
 
 def joint_step(jacobian: torch.Tensor, twist: torch.Tensor, damping: float, max_step: float) -> torch.Tensor:

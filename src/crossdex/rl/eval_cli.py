@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> dict:
                 f"{len(objects)}: {','.join(objects)}; choose one with --object")
     env_keys, scene_keys = settings = saved_env_settings(saved)  # the physics and reward it was trained in
     per_object, skipped, banks = {o: {} for o in objects}, {}, {}
-    for hand in resolve_hands(args.hands):
+    hands = resolve_hands(args.hands)
+    for hand in hands:
         try:
             env = env_from_settings(settings, num_envs=max(args.envs_per_hand, len(objects)), hands=[hand],
                                     objects=objects, device=args.device, seed=args.seed, success_steps=30,
@@ -93,9 +94,9 @@ def main(argv: list[str] | None = None) -> dict:
             per_object[obj][hand] = rate
         print(f"{hand}: success {[round(per_object[o][hand], 3) for o in objects]} on {objects}")
         env.close()
-    check_evaluated(resolve_hands(args.hands), skipped)
+    check_evaluated(hands, skipped)
     success = {h: sum(per_object[o][h] for o in objects) / len(objects)
-               for h in resolve_hands(args.hands) if h not in skipped}
+               for h in hands if h not in skipped}
     common = {"iterations": int(ckpt["iter"]) + 1, "episodes_per_hand": args.episodes, "success": success,
               "criterion_steps": 30, "train_hands": saved["hands"], "not_evaluated": skipped,
               "checkpoint": str(args.ckpt)}
