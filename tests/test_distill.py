@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 
-from crossdex.errors import ConfigError
+from crossdex.errors import ConfigError, CrossDexError
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.experts import find_experts
 from crossdex.rl.student import StudentCfg, StudentPolicy
@@ -69,6 +69,24 @@ def test_eval_cli_scores_a_student_per_object(distilled):
                          "--results-dir", str(root / "results")])
     record = json.loads(out["result_path"].read_text())
     assert record["kind"] == "student_eval" and set(record["metrics"]["success_per_object"]) == set(OBJECTS)
+
+
+def test_student_evaluation_that_skips_a_training_hand_is_an_error(distilled, monkeypatch):
+    from crossdex.rl import train_student
+
+    root, args, _ = distilled
+    build = train_student.make_env
+
+    def make_env(args, hands, *rest, **kwargs):
+        if kwargs.get("evaluation") and hands == ["ability"]:
+            raise CrossDexError("no retarget network for 'ability'")
+        return build(args, hands, *rest, **kwargs)
+
+    monkeypatch.setattr(train_student, "make_env", make_env)
+    before = sorted((root / "results").glob("student_eval-*.json"))
+    with pytest.raises(CrossDexError, match="evaluation failed for hand 'ability'"):
+        train_student.main([*args, "--iters", "1", "--resume", "--no-teacher-eval"])
+    assert sorted((root / "results").glob("student_eval-*.json")) == before  # no result file without numbers
 
 
 def test_objects_without_teacher_are_refused(distilled):

@@ -104,10 +104,11 @@ def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num
 
 
 def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: list[str], objects: list[str],
-                     settings: tuple[dict, dict], envs_per_hand: int
+                     settings: tuple[dict, dict], envs_per_hand: int, train_hands: tuple[str, ...] = ()
                      ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]], dict[str, str]]:
     """``{object: {hand: rate}}`` for the student and (optionally) its teachers (``trainer.experts``, which
-    label by object index and so serve any env over the same objects); hands that cannot be built."""
+    label by object index and so serve any env over the same objects); hands that cannot be built (a
+    ``train_hands`` one among them is an error)."""
     student, teachers, skipped = {o: {} for o in objects}, {o: {} for o in objects}, {}
     for hand in hands:
         try:
@@ -124,7 +125,7 @@ def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: li
             for obj, rate in rates[hand].items():
                 table[obj][hand] = rate
         env.close()
-    check_evaluated(hands, skipped)
+    check_evaluated(hands, skipped, required=train_hands)
     return student, (teachers if args.teacher_eval else {}), skipped
 
 
@@ -166,7 +167,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     eval_hands = evaluation_hands(args, hands)
     envs_per_hand = args.eval_envs or min(512, max(len(objects), args.envs // len(hands)))
-    student, teachers, skipped = evaluate_student(args, trainer, eval_hands, objects, settings, envs_per_hand)
+    student, teachers, skipped = evaluate_student(args, trainer, eval_hands, objects, settings, envs_per_hand,
+                                                  train_hands=tuple(hands))
     metrics = {"objects": objects, "iterations": trainer.iteration, "samples": samples,
                "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes,
                "success": _mean_over_objects(student), "success_per_object": student,
