@@ -2,11 +2,12 @@
 # Pack what a run on a GPU machine without these packages or assets needs beside the working tree (git-ignored):
 #   .devassets/        robots, the objects OBJS, eigengrasps, built objects, retarget nets, start states, the commit
 #   .devwheels/x1..xN  the wheels staged by ../shared/device/stage-wheels.sh (.devwheels/p*), unpacked into one
-#                      site folder, xz-compressed and cut into PART-sized parts (default 60M: one part and the
-#                      working tree fit one call's 64 MiB, so 2 parts instead of 6)
+#                      site folder, xz-compressed and cut into PART-sized parts (default 45M: 3 parts instead of 6;
+#                      x1 and x2 each fit one call's 64 MiB with the working tree and room for it to grow, and the
+#                      last part rides with .devassets)
 # usage: bash tools/device/pack.sh [OBJS]     (names or a set such as ycb5, the default; build them first:
 #        tools/build_objects.py --objects ycb5, crossdex.retarget.cli --hand all)
-# On the machine: copy x1..xN to ~/stage, one call each, then in a last call carrying .devassets:
+# On the machine: copy x1..x(N-1) to ~/stage, one call each, then in a last call carrying .devassets and xN:
 #   LIMIT=580 BENCH=250 bash tools/device/session.sh [train_teacher args]   (it unpacks the parts into ~/site)
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
@@ -44,7 +45,7 @@ cat .devwheels/p*/part.* | tar -x -C "$work/whl"
 for w in "$work"/whl/*.whl; do python3 -m zipfile -e "$w" "$work/site"; done  # a wheel install is an unzip
 rm -rf "$work/site/warp/examples" "$work/site/warp/tests"
 rm -rf .devwheels/x* && mkdir -p "$work/parts"
-tar -C "$work/site" -cf - . | xz -6 -T0 | split -b "${PART:-60M}" -d -a 2 - "$work/parts/part."
+tar -C "$work/site" -cf - . | xz -6 -T0 | split -b "${PART:-45M}" -d -a 2 - "$work/parts/part."
 n=0
 for p in "$work"/parts/part.*; do n=$((n+1)); mkdir -p ".devwheels/x$n"; mv "$p" ".devwheels/x$n/"; done
 echo ".devwheels/x1..x$n: $(du -shc .devwheels/x* | tail -1 | cut -f1)"

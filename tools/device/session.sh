@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# One call on a GPU machine after the two wheel calls (docs/training.md): unpack the site, benchmark, then train a
-# teacher with whatever time the call has left. Run from the tree root in a call that carries .devassets.
+# The last call on a GPU machine, after the calls that copy the first wheel parts to ~/stage (docs/training.md):
+# unpack the site, benchmark, then train a teacher with whatever time the call has left. Run from the tree root in a
+# call that carries .devassets and the last wheel part (.devwheels/x3).
 # usage: LIMIT=580 BENCH=250 [OBJ=025_mug] bash tools/device/session.sh [train_teacher args...]
 #   LIMIT  seconds this call may use in all (a little under the call's limit and the session's device time left)
 #   BENCH  seconds from the start by which the benchmarks must end (0: no benchmark); the default-scene bench at
@@ -12,6 +13,8 @@
 set -uo pipefail
 t0=$(date +%s)
 elapsed() { echo $(( $(date +%s) - t0 )); }
+mkdir -p $HOME/stage
+for p in .devwheels/x*/part.*; do [ -e "$p" ] && cp "$p" $HOME/stage/; done  # a part carried in this call
 if ls $HOME/stage/part.* > /dev/null 2>&1; then
   mkdir -p $HOME/site
   cat $HOME/stage/part.* | python3 -c "import sys, tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz')\
