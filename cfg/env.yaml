@@ -26,7 +26,12 @@ student_obs: false                       # also compute the `student` group (obj
 num_points: 512                          # point cloud size for the student, from the cached 4096
 resample_points_every: 32                # steps between point resampling
 obs_clip: 5.0
-success_steps: 60                        # consecutive lifted steps that count as success (30 in evaluation)
+success_steps: 60                        # lifted steps that count as success (30 in evaluation)
+success_rule: consecutive                # consecutive: success_steps lifted steps in a row (the paper's text);
+                                         # cumulative: they add up over the episode (official code, training);
+                                         # forced_lift: from the first lifted step the arm and hand targets are
+                                         # frozen for success_steps steps, then the hand must still be near the
+                                         # object (official code's test); docs/environment.md
 fall_height: 0.2                         # object base below this height -> terminated (table top 0.3)
 reset_arm_noise: 0.2                     # rad, uniform, around the zero pose
 reset_object_xy_noise: 0.01              # m, uniform

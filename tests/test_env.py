@@ -130,6 +130,52 @@ def test_success_fires_exactly_after_n_held_steps():
     assert (rew > 150).all()  # the +200 success bonus
 
 
+@pytest.mark.parametrize("rule", ["consecutive", "cumulative"])
+def test_a_step_off_the_band_restarts_only_a_consecutive_count(rule):
+    n = 4
+    env = make_env(reset_arm_noise=0.0, mount_noise_std=0.0, success_steps=n, success_rule=rule)
+    height = _hold_object_below_palm(env, drop=0.1)
+    in_band = dataclasses.replace(env.cfg, reward=RewardCfg(goal_height=height))
+    off_band = dataclasses.replace(env.cfg, reward=RewardCfg(goal_height=height + 0.2))
+    zero = torch.zeros(NUM_ENVS, env.num_actions)
+    zero[:, 6:] = -1.0
+    for band in [in_band] * 2 + [off_band] + [in_band] * 2:  # 4 lifted steps in all, at most 2 in a row
+        env.cfg = band
+        _, _, done, extras = env.step(zero)
+    if rule == "cumulative":
+        assert done.all() and extras["success"].all()
+    else:
+        assert not done.any() and (env.lift_count == 2).all()
+
+
+def test_forced_lift_freezes_the_targets_and_scores_the_hand_at_the_end_of_the_hold():
+    n = 4
+    env = make_env(reset_arm_noise=0.0, mount_noise_std=0.0, success_steps=n, success_rule="forced_lift")
+    height = _hold_object_below_palm(env, drop=0.1)
+    env.cfg = dataclasses.replace(env.cfg, reward=RewardCfg(goal_height=height))
+    hold = torch.zeros(NUM_ENVS, env.num_actions)
+    hold[:, 6:] = -1.0
+    _, _, done, _ = env.step(hold)  # the first lifted step starts the hold
+    assert env.holding.all() and not done.any()
+    for g, frozen in zip(env.groups, env.frozen_targets):  # the arm where it is, the hand where it was driven
+        torch.testing.assert_close(frozen[:, :6], g.qpos[:, g.arm_qadr])
+    frozen = [t.clone() for t in env.frozen_targets]
+    away = env.slices[0].start  # this env's object is moved out of reach during the hold
+    g0 = env.groups[0]
+    g0.qpos[0, g0.obj_qadr] += 1.0
+    g0.sim.kinematics()
+    wild = torch.ones(NUM_ENVS, env.num_actions)  # what the policy asks no longer reaches the targets
+    for step in range(1, n + 1):
+        _, _, done, extras = env.step(wild)
+        if step < n:
+            assert not done.any(), f"the hold ended early at step {step}"
+            assert all(torch.equal(t, f) for t, f in zip(env.targets, frozen))
+    assert done.all()
+    expected = torch.ones(NUM_ENVS, dtype=torch.bool)
+    expected[away] = False
+    assert torch.equal(extras["success"], expected) and not extras["time_outs"].any()
+
+
 def test_falling_object_terminates():
     env = make_env()
     for g in env.groups:
@@ -234,6 +280,8 @@ def test_bad_config_key_is_rejected():
         load_env_cfg(arm_delta_scale=0.0)
     with pytest.raises(ConfigError, match=r"arm_linear_scale -0.01 must be > 0 \(m per step"):
         load_env_cfg(arm_linear_scale=-0.01)
+    with pytest.raises(ConfigError, match="success_rule 'total' is not one of consecutive, cumulative, forced_lift"):
+        load_env_cfg(success_rule="total")
 
 
 def assert_zero_holds_the_arm_targets(env: GraspEnv):

@@ -45,8 +45,15 @@ def tables(tmp_path):
            {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
             "action_mode": "eigengrasp", "obs_hand_dof": False, "obs_embodiment_label": False,
             "obs_mount_offset": False}, date="2026-12-21T10:00:00+00:00")
+    _write(d / "sub", "t-mug-a-forced", "teacher_eval",  # scored with another success rule: in no table
+           {"object": "025_mug", "iterations": 100, "episodes_per_hand": 512, "success": {"leap": 0.95},
+            "success_rule": "forced_lift", "checkpoint": "/runs/a/model_99.pt"},
+           {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
+            "action_mode": "eigengrasp", "obs_hand_dof": False, "obs_embodiment_label": False,
+            "obs_mount_offset": False}, date="2026-12-22T10:00:00+00:00")
     _write(d, "t-box", "teacher_eval", *_teacher("box", {"shadow": 1.0}, "c", env_overrides={"start_state_fraction": 0.5,
-                                                 "arm_action": "delta", "reward": {"fall_penalty": 10.0}},
+                                                 "arm_action": "delta", "success_rule": "cumulative",
+                                                 "reward": {"fall_penalty": 10.0}},
                                                  scene_overrides={"friction": [1.0, 0.005, 0.0001]},
                                                  ppo_overrides={"runner.arm_init_std": 0.1}), device="cpu")
     _write(d, "t-raw", "teacher_eval", *_teacher("025_mug", {"shadow": 0.3}, "d", action_mode="raw"))
@@ -89,7 +96,8 @@ def test_main_table_pools_runs_and_objects(tables):
     box = t.row("state teacher", "crossdex", "box")
     assert (box["shadow"], box["allegro"], box["train avg"], box["unseen avg"]) == ("1.000", NOT_RUN, "1.000*",
                                                                                       NOT_RUN)
-    assert box["protocol"].endswith("· cpu · aids: start states 0.5, arm_action delta, fall_penalty 10.0, "
+    assert box["protocol"].endswith("· cpu · aids: start states 0.5, arm_action delta, success_rule cumulative, "
+                                   "fall_penalty 10.0, "
                                    "friction [1.0, 0.005, 0.0001], arm_init_std 0.1")  # non-paper training aids
     mean = t.row("state teacher", "crossdex", "mean of 2 objects")
     assert (mean["shadow"], mean["allegro"]) == ("0.850", "0.500*")  # box has no allegro result
@@ -138,8 +146,8 @@ def test_finetune_table(tables):
 def test_other_kinds_and_unreadable_files_are_listed(tables):
     t = tables[0]["other"]
     assert t.row("env_bench")["why"] == "kind not tabulated" and t.row("env_bench")["files"] == "1"
-    custom = t.row("teacher_eval")
-    assert custom["files"] == "1" and custom["newest"] == "t-custom.json"
+    untabulated = t.row("teacher_eval")  # the custom method and the forced-lift evaluation
+    assert untabulated["files"] == "2" and untabulated["newest"] == "t-mug-a-forced.json"
     assert t.row("unreadable", "1", "broken.json")["why"].startswith("not valid JSON")
     with pytest.raises(KeyError):
         t.row("finetune_eval")
@@ -156,6 +164,6 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
     assert "| vector | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
-    assert "from the 13 result files" in text
+    assert "from the 14 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])

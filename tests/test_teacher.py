@@ -130,6 +130,11 @@ def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
     config = json.loads(out["result_path"].read_text())["config"]
     assert config["fall_height"] == 0.15 and config["scene"]["hand_damping"] == 0.2
     assert config["action_mode"] == "eigengrasp" and config["scene"]["substeps"] == 4
+    assert out["metrics"]["success_rule"] == "consecutive"
+    forced = eval_main(["--ckpt", str(latest_checkpoint(root / "run")), "--hands", "leap", "--envs-per-hand", "4",
+                        "--episodes", "4", "--device", "cpu", "--allow-standin-retarget", "--results-dir",
+                        str(tmp_path), "--success-rule", "forced_lift"])
+    assert forced["metrics"]["success_rule"] == "forced_lift" and set(forced["metrics"]["success"]) == {"leap"}
 
 
 class _FakeRunner:

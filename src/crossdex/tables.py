@@ -215,6 +215,7 @@ def training_aids(r: Result) -> str | None:
         aids.append(f"start states {env['start_state_fraction']}")
         aids += [f"stages {'+'.join(env['start_state_stages'])}"] if env.get("start_state_stages") else []
     aids += [f"arm_action {env['arm_action']}"] if env.get("arm_action", "absolute") != "absolute" else []
+    aids += [f"success_rule {env['success_rule']}"] if env.get("success_rule", "consecutive") != "consecutive" else []
     aids += [f"{k} {v}" for k, v in sorted(reward.items())] if isinstance(reward, dict) else []
     aids += [f"{k} {v}" for k, v in sorted(overrides("scene_overrides").items())]
     aids += [f"{k.rsplit('.', 1)[-1]} {v}" for k, v in sorted(overrides("ppo_overrides").items())]
@@ -277,6 +278,8 @@ class Tabulator:
         out = []
         for r in self.results:
             if r.kind != kind or (method is not None and r.method != method):
+                continue
+            if r.metrics.get("success_rule", "consecutive") != "consecutive":  # one scoring protocol per table
                 continue
             if method is not None and r.ablations != {**default_ablations(method), **knobs}:
                 continue
@@ -391,7 +394,7 @@ class Tabulator:
             left = [r for r in rs if id(r) not in self.matched]
             if not left:
                 continue
-            why = ("setup in no table (another method or knob combination)" if kind in TABULATED
+            why = ("setup in no table (another method, knob combination or success rule)" if kind in TABULATED
                    else "kind not tabulated")
             t.rows.append([kind, str(len(left)), max(left, key=lambda r: r.date).path.name, why])
         t.rows += [["unreadable", "1", name, reason] for name, reason in sorted(skipped.items())]

@@ -13,6 +13,7 @@ from crossdex.scene.variants import check_scales
 
 ACTION_MODES = ("eigengrasp", "raw")
 ARM_ACTIONS = ("absolute", "delta", "cartesian")
+SUCCESS_RULES = ("consecutive", "cumulative", "forced_lift")
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class GraspEnvCfg:
     resample_points_every: int = 32
     obs_clip: float = 5.0
     success_steps: int = 60
+    success_rule: str = "consecutive"
     fall_height: float = 0.2
     reset_arm_noise: float = 0.2
     reset_object_xy_noise: float = 0.01
@@ -58,6 +60,8 @@ class GraspEnvCfg:
             raise ConfigError(f"action_mode {self.action_mode!r} is not one of {', '.join(ACTION_MODES)}")
         if self.num_envs < len(self.hands):
             raise ConfigError(f"num_envs {self.num_envs} is smaller than the number of hands ({len(self.hands)})")
+        if self.success_rule not in SUCCESS_RULES:
+            raise ConfigError(f"success_rule {self.success_rule!r} is not one of {', '.join(SUCCESS_RULES)}")
         if self.arm_action not in ARM_ACTIONS:
             raise ConfigError(f"arm_action {self.arm_action!r} is not one of {', '.join(ARM_ACTIONS)}")
         for name, unit in (("arm_delta_scale", "rad"), ("arm_linear_scale", "m"), ("arm_angular_scale", "rad")):

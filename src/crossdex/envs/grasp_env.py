@@ -41,7 +41,7 @@ from crossdex.envs.buffer_monitor import BufferMonitor
 from crossdex.envs.config import GraspEnvCfg
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
-from crossdex.envs.rewards import fall_term, lifted, reward_terms
+from crossdex.envs.rewards import fall_term, lifted, near_object, reward_terms
 from crossdex.envs.start_states import StartStates, load_start_states
 from crossdex.errors import ConfigError
 from crossdex.hands import hand_names, load_hand
@@ -65,6 +65,7 @@ class GraspEnv(VecEnv):
         self.num_envs = cfg.num_envs
         self.max_episode_length = cfg.episode_length
         self.success_steps = cfg.success_steps
+        self.success_rule = cfg.success_rule  # evaluations set both (crossdex.rl.evaluate)
         self.hands = [load_hand(h) for h in cfg.hands]
         counts = split_envs(cfg.num_envs, len(self.hands))
         self.slices = [slice(sum(counts[:i]), sum(counts[: i + 1])) for i in range(len(counts))]
@@ -108,6 +109,9 @@ class GraspEnv(VecEnv):
         self.targets = [torch.zeros(g.num_envs, g.ctrl.shape[1], device=dev) for g in self.groups]
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.lift_count = torch.zeros(n, dtype=torch.long, device=dev)
+        # success_rule forced_lift: envs whose targets are frozen since their first lifted step, and those targets
+        self.holding = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.frozen_targets = [torch.zeros_like(t) for t in self.targets]
         self.object_xy0 = torch.zeros(n, 2, device=dev)
         self.mount_offset = torch.zeros(n, 3, device=dev)
         self.mass_scale = torch.ones(n, device=dev)  # the object's sampled mass factor (mass_range)
@@ -225,7 +229,8 @@ class GraspEnv(VecEnv):
             else:
                 arm = alpha * scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi) + (1.0 - alpha) * prev[:, :NUM_ARM]
             hand = alpha * self.hand_targets(i, g, a[:, NUM_ARM:]) + (1.0 - alpha) * prev[:, NUM_ARM:]
-            prev.copy_(torch.cat([arm, hand], dim=-1))
+            targets = torch.cat([arm, hand], dim=-1)
+            prev.copy_(torch.where(self.holding[self.slices[i], None], self.frozen_targets[i], targets))
             g.ctrl.copy_(prev)
 
     def _palm_jacobian(self, g: HandGroup) -> torch.Tensor:
@@ -272,8 +277,8 @@ class GraspEnv(VecEnv):
             height = s["height"]
             xy_dist = (s["object_pos"][:, :2] - self.object_xy0).norm(dim=-1)
             lift = lifted(height, s["tip_dist"], s["palm_dist"], self.cfg.reward)
-            self.lift_count.copy_(torch.where(lift, self.lift_count + 1, torch.zeros_like(self.lift_count)))
-            success = self.lift_count >= self.success_steps
+            near = near_object(s["tip_dist"], s["palm_dist"], self.cfg.reward)
+            success, hold_over = self._count_success(lift, near)
             terms = reward_terms(s["tip_dist"], s["palm_dist"], height, xy_dist, success, self.cfg.reward)
             fell = height < self.cfg.fall_height
             terms["r_fall"] = fall_term(fell, self.cfg.reward)
@@ -281,7 +286,7 @@ class GraspEnv(VecEnv):
             time_out = self.episode_length_buf >= self.max_episode_length
             exploded = self._exploded()
             reward = torch.where(exploded, torch.zeros_like(reward), torch.nan_to_num(reward))
-            terminated = success | fell | exploded
+            terminated = success | hold_over | fell | exploded
             done = terminated | time_out
             for k, v in terms.items():
                 self.episode_sums[k].add_(torch.nan_to_num(v))
@@ -294,6 +299,25 @@ class GraspEnv(VecEnv):
                 self.reset(done_ids)
             self._obs = self._observations()
         return self._obs, reward, done, extras
+
+    def _count_success(self, lift: torch.Tensor, near: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(success, hold over)`` per env after this step's ``lift`` (object in the goal band, hand near it) under
+        ``self.success_rule``; a forced-lift hold that ends with the hand away from the object is over unsuccessful."""
+        if self.success_rule != "forced_lift":
+            kept = self.lift_count if self.success_rule == "cumulative" else torch.zeros_like(self.lift_count)
+            self.lift_count.copy_(torch.where(lift, self.lift_count + 1, kept))
+            return self.lift_count >= self.success_steps, torch.zeros_like(lift)
+        self.lift_count.add_(self.holding.long())  # frozen steps done
+        start = lift & ~self.holding
+        if start.any():  # the official test: freeze the arm where it is and the hand where it is driven
+            for i, g in enumerate(self.groups):
+                local = start[self.slices[i]]
+                arm_now = g.qpos[:, g.arm_qadr]
+                frozen = torch.cat([arm_now, self.targets[i][:, NUM_ARM:]], dim=-1)
+                self.frozen_targets[i].copy_(torch.where(local[:, None], frozen, self.frozen_targets[i]))
+            self.holding.logical_or_(start)
+        over = self.holding & (self.lift_count >= self.success_steps)
+        return over & near, over & ~near
 
     def _exploded(self) -> torch.Tensor:
         bad = []
@@ -363,6 +387,7 @@ class GraspEnv(VecEnv):
             g.sim.kinematics()
         self.episode_length_buf[env_ids] = 0
         self.lift_count[env_ids] = 0
+        self.holding[env_ids] = False
         self.actions[env_ids] = 0.0
         for ids, actions in from_grasp:
             self.actions[ids] = actions

@@ -5,7 +5,8 @@ The checkpoint's env settings (objects, action space, observation flags) are rea
 rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``student_eval`` JSON per hand and object.
 ``--from-start-states`` (one object) starts every episode from a captured grasp instead
 (``tools/capture_start_states.py``; a diagnostic: can the policy lift what it already holds?) and writes a
-``grasp_start_eval`` JSON, kept out of tables.
+``grasp_start_eval`` JSON, kept out of tables. ``--success-rule forced_lift`` scores with the official code's test
+instead of 30 lifted steps in a row (results under that rule are kept out of the tables, which use one protocol).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
+from crossdex.envs.config import SUCCESS_RULES
 from crossdex.envs.start_states import bank_summary, start_stages_option
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
@@ -52,6 +54,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--start-stages", default=None,
                    help="with --from-start-states: the captured stages to start from (comma-separated; "
                         "reach, approach, pregrasp, grasp; default pregrasp,grasp)")
+    p.add_argument("--success-rule", choices=SUCCESS_RULES, default="consecutive",
+                   help="consecutive: 30 lifted steps in a row (the paper's text, the default); forced_lift: from "
+                        "the first lifted step the targets are frozen for 30 steps and the hand must still be near "
+                        "the object (the official code's test); cumulative: 30 lifted steps in all")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
     try:
@@ -89,7 +95,8 @@ def main(argv: list[str] | None = None) -> dict:
             banks[hand] = bank_summary(objects[0], hand)
         policy = (student_policy_from_checkpoint(ckpt, args.device) if is_student
                   else policy_from_checkpoint(ckpt, env, args.device))
-        rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states)
+        rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states,
+                                   success_rule=args.success_rule)
         for obj, rate in rates[hand].items():
             per_object[obj][hand] = rate
         print(f"{hand}: success {[round(per_object[o][hand], 3) for o in objects]} on {objects}")
@@ -98,8 +105,8 @@ def main(argv: list[str] | None = None) -> dict:
     success = {h: sum(per_object[o][h] for o in objects) / len(objects)
                for h in hands if h not in skipped}
     common = {"iterations": int(ckpt["iter"]) + 1, "episodes_per_hand": args.episodes, "success": success,
-              "criterion_steps": 30, "train_hands": saved["hands"], "not_evaluated": skipped,
-              "checkpoint": str(args.ckpt)}
+              "criterion_steps": 30, "success_rule": args.success_rule, "train_hands": saved["hands"],
+              "not_evaluated": skipped, "checkpoint": str(args.ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
               "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys}
     if banks:

@@ -11,7 +11,8 @@ from typing import Callable
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.errors import CrossDexError
+from crossdex.envs.config import SUCCESS_RULES
+from crossdex.errors import ConfigError, CrossDexError
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
 
@@ -35,15 +36,20 @@ class EpisodeCounts:
 
 @torch.no_grad()
 def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
-                   rest_pose: bool = True) -> EpisodeCounts:
+                   rest_pose: bool = True, success_rule: str = "consecutive") -> EpisodeCounts:
     """Count episodes per env until every hand has ``episodes_per_hand`` of them.
+
+    An episode succeeds by ``criterion_steps`` lifted steps under ``success_rule`` (``GraspEnvCfg.success_rule``:
+    in a row, the paper's text; or held with frozen targets, the official code's test).
 
     Each env counts only its first ``ceil(episodes_per_hand / envs_of_its_hand)`` episodes, so every hand is
     scored on at least ``episodes_per_hand`` episodes. Episodes start from the rest pose; with ``rest_pose=False``
     as the env's ``start_state_fraction`` says (a diagnostic: from captured grasps).
     """
     with env.rest_pose_starts() if rest_pose else contextlib.nullcontext():
-        env.success_steps = criterion_steps
+        if success_rule not in SUCCESS_RULES:
+            raise ConfigError(f"success rule {success_rule!r} is not one of {', '.join(SUCCESS_RULES)}")
+        env.success_steps, env.success_rule = criterion_steps, success_rule
         env.reset(torch.arange(env.num_envs, device=env.device))
         obs = env.get_observations_after_reset()
         need = torch.zeros(env.num_envs, dtype=torch.long, device=env.device)
@@ -60,11 +66,11 @@ def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criter
         return EpisodeCounts(finished, successes, falls)
 
 
-def evaluate_outcomes(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30
-                      ) -> dict[str, dict[str, float]]:
+def evaluate_outcomes(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
+                      success_rule: str = "consecutive") -> dict[str, dict[str, float]]:
     """``{hand: {"success": rate, "fall": rate}}`` with a deterministic ``policy`` (all objects pooled); the rest
     of the episodes ran out of time (or, rarely, exploded)."""
-    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps)
+    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps, success_rule=success_rule)
     return {h.name: {"success": float(c.successes[sl].sum() / c.finished[sl].sum()),
                      "fall": float(c.falls[sl].sum() / c.finished[sl].sum())} for h, sl in zip(env.hands, env.slices)}
 
@@ -75,9 +81,9 @@ def evaluate(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_st
 
 
 def evaluate_by_object(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
-                       rest_pose: bool = True) -> dict[str, dict[str, float]]:
+                       rest_pose: bool = True, success_rule: str = "consecutive") -> dict[str, dict[str, float]]:
     """Success rate per hand and object: ``{hand: {object: rate}}`` (each object gets its share of episodes)."""
-    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps, rest_pose)
+    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps, rest_pose, success_rule)
     table: dict[str, dict[str, float]] = {}
     for h, sl in zip(env.hands, env.slices):
         obj = env.object_index[sl]
