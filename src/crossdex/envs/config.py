@@ -16,6 +16,12 @@ ARM_ACTIONS = ("absolute", "delta", "cartesian")
 SUCCESS_RULES = ("consecutive", "cumulative", "forced_lift")
 
 
+def check_success_rule(rule: str) -> None:
+    """A one-line :class:`ConfigError` unless ``rule`` is one of :data:`SUCCESS_RULES`."""
+    if rule not in SUCCESS_RULES:
+        raise ConfigError(f"success_rule {rule!r} is not one of {', '.join(SUCCESS_RULES)}")
+
+
 @dataclass(frozen=True)
 class GraspEnvCfg:
     num_envs: int = 8192
@@ -60,8 +66,7 @@ class GraspEnvCfg:
             raise ConfigError(f"action_mode {self.action_mode!r} is not one of {', '.join(ACTION_MODES)}")
         if self.num_envs < len(self.hands):
             raise ConfigError(f"num_envs {self.num_envs} is smaller than the number of hands ({len(self.hands)})")
-        if self.success_rule not in SUCCESS_RULES:
-            raise ConfigError(f"success_rule {self.success_rule!r} is not one of {', '.join(SUCCESS_RULES)}")
+        check_success_rule(self.success_rule)
         if self.arm_action not in ARM_ACTIONS:
             raise ConfigError(f"arm_action {self.arm_action!r} is not one of {', '.join(ARM_ACTIONS)}")
         for name, unit in (("arm_delta_scale", "rad"), ("arm_linear_scale", "m"), ("arm_angular_scale", "rad")):

@@ -230,7 +230,9 @@ class GraspEnv(VecEnv):
                 arm = alpha * scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi) + (1.0 - alpha) * prev[:, :NUM_ARM]
             hand = alpha * self.hand_targets(i, g, a[:, NUM_ARM:]) + (1.0 - alpha) * prev[:, NUM_ARM:]
             targets = torch.cat([arm, hand], dim=-1)
-            prev.copy_(torch.where(self.holding[self.slices[i], None], self.frozen_targets[i], targets))
+            if self.success_rule == "forced_lift":  # envs in a hold keep their frozen targets
+                targets = torch.where(self.holding[self.slices[i], None], self.frozen_targets[i], targets)
+            prev.copy_(targets)
             g.ctrl.copy_(prev)
 
     def _palm_jacobian(self, g: HandGroup) -> torch.Tensor:

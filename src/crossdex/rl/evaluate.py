@@ -11,8 +11,8 @@ from typing import Callable
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.config import SUCCESS_RULES
-from crossdex.errors import ConfigError, CrossDexError
+from crossdex.envs.config import check_success_rule
+from crossdex.errors import CrossDexError
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
 
@@ -40,15 +40,14 @@ def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criter
     """Count episodes per env until every hand has ``episodes_per_hand`` of them.
 
     An episode succeeds by ``criterion_steps`` lifted steps under ``success_rule`` (``GraspEnvCfg.success_rule``:
-    in a row, the paper's text; or held with frozen targets, the official code's test).
+    in a row, the paper's text; in all; or held with frozen targets, the official code's test).
 
     Each env counts only its first ``ceil(episodes_per_hand / envs_of_its_hand)`` episodes, so every hand is
     scored on at least ``episodes_per_hand`` episodes. Episodes start from the rest pose; with ``rest_pose=False``
     as the env's ``start_state_fraction`` says (a diagnostic: from captured grasps).
     """
     with env.rest_pose_starts() if rest_pose else contextlib.nullcontext():
-        if success_rule not in SUCCESS_RULES:
-            raise ConfigError(f"success rule {success_rule!r} is not one of {', '.join(SUCCESS_RULES)}")
+        check_success_rule(success_rule)  # set on the env directly, past its config's own check
         env.success_steps, env.success_rule = criterion_steps, success_rule
         env.reset(torch.arange(env.num_envs, device=env.device))
         obs = env.get_observations_after_reset()
