@@ -32,7 +32,11 @@ def test_training_writes_checkpoints_and_eval_json(trained):
     assert m["iterations"] == 2 and m["samples"] == 2 * 16 * 8
     assert set(m["success"]) == {"allegro", "ability"} and all(0.0 <= v <= 1.0 for v in m["success"].values())
     assert set(m["fall"]) == set(m["success"]) and all(m["success"][h] + m["fall"][h] <= 1.0 for h in m["fall"])
-    assert m["criterion_steps"] == 30
+    assert m["criterion_steps"] == 30 and m["success_rule"] == "consecutive"
+    # Both rules by default; the first is metrics.success, and the official test (forced lift) is kept beside it.
+    assert set(m["by_success_rule"]) == {"consecutive", "forced_lift"}
+    assert m["by_success_rule"]["consecutive"] == {"success": m["success"], "fall": m["fall"]}
+    assert set(m["by_success_rule"]["forced_lift"]["success"]) == {"allegro", "ability"}
     for key in ("command", "commit", "device", "date", "wall_s", "config"):
         assert key in record
     assert latest_checkpoint(root / "run").name == "model_1.pt"
@@ -219,6 +223,12 @@ def test_ppo_overrides_set_dotted_keys_and_name_the_valid_ones():
         load_train_cfg(16, overrides={"actor.distribution_cfg.init_sdt": 0.3})
     with pytest.raises(SystemExit):  # the CLI refuses the typo before building an env
         main([*ARGS, "--iters", "1", "--ppo", "algorithm.gama=0.9"])
+
+
+def test_unknown_eval_rule_is_refused_before_training(capsys):
+    with pytest.raises(SystemExit):
+        main([*ARGS, "--iters", "1", "--eval-rules", "consecutive,forced"])
+    assert "success_rule 'forced' is not one of consecutive, cumulative, forced_lift" in capsys.readouterr().err
 
 
 def test_arm_init_std_starts_only_the_arm_actions_at_their_own_noise(tmp_path):

@@ -33,7 +33,7 @@ rc=$?
 LOG=$HOME/train-$NAME-$start.log
 echo "[$NAME] train rc=$rc wall=$(( $(date +%s) - start )) s"
 grep -E "Learning iteration|Success/|Episode_Reward/r_(height|fall)|Env/(buffer_overflow|solver_limit)|Mean reward|Total timesteps|Computation" $LOG | tail -${LINES_SHOWN:-24} | sed "s/^/[$NAME] /"
-grep -E "Error|Traceback|^success:|^result:|resumed" $LOG | tail -12 | sed "s/^/[$NAME] /"
+grep -E "Error|Traceback|^success|^result:|resumed" $LOG | tail -12 | sed "s/^/[$NAME] /"
 CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
 if [ -n "$CK" ]; then
   python3 -c "import sys; from crossdex.rl.checkpoint import split_file; print(split_file(sys.argv[1], sys.argv[2]))" \

@@ -21,6 +21,7 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs.config import check_success_rule
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.paths import REPO_ROOT
@@ -59,6 +60,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand in the final evaluation")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default: <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
+    p.add_argument("--eval-rules", default="consecutive,forced_lift",
+                   help="success rules of the final evaluation, comma-separated (GraspEnvCfg.success_rule); the "
+                        "first gives metrics.success, every rule is kept in metrics.by_success_rule")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--action-mode", default="eigengrasp", choices=["eigengrasp", "raw"],
                    help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
@@ -78,6 +82,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="every rank writes its final weights and what it wrote to DIR/rank<r>.pt (sync checks)")
     args = p.parse_args(argv)
     try:
+        args.eval_rules = [r.strip() for r in args.eval_rules.split(",")]
+        for rule in args.eval_rules:
+            check_success_rule(rule)
         args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
         args.ppo = parse_overrides(args.ppo, "--ppo")
         load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
@@ -107,10 +114,12 @@ def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[s
 
 
 def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int, train_hands: list[str]
-                   ) -> tuple[dict[str, dict[str, float]], dict[str, str]]:
-    """Success and fall rate per hand (30-step criterion); a test hand whose env cannot be built (no retarget net)
+                   ) -> tuple[dict[str, dict[str, dict[str, float]]], dict[str, str]]:
+    """Success and fall rate per success rule (``args.eval_rules``) and hand, 30-step criterion:
+    ``{rule: {hand: {"success": rate, "fall": rate}}}``; a test hand whose env cannot be built (no retarget net)
     is reported instead, a training hand that cannot be is an error."""
-    outcomes, skipped = {}, {}
+    outcomes: dict[str, dict[str, dict[str, float]]] = {rule: {} for rule in args.eval_rules}
+    skipped = {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
             eval_env = make_env(args, [hand], envs_per_hand, success_steps=30, evaluation=True)
@@ -118,7 +127,9 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
             continue
-        outcomes.update(evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30))
+        for rule in args.eval_rules:
+            outcomes[rule].update(evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30,
+                                                    success_rule=rule))
         eval_env.close()
     check_evaluated(hands, skipped, required=tuple(train_hands))
     return outcomes, skipped
@@ -230,13 +241,16 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         return {"result_path": None, "metrics": {"iterations": iterations}, "run_dir": run_dir}
 
     policy = runner.get_inference_policy(device=args.device)
-    outcomes, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
-                                       args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
-    success = {h: r["success"] for h, r in outcomes.items()}
+    by_rule, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
+                                      args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
+    by_rule = {rule: {key: {h: r[key] for h, r in outcomes.items()} for key in ("success", "fall")}
+               for rule, outcomes in by_rule.items()}
+    first = by_rule[args.eval_rules[0]]
+    success = first["success"]
     artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
     metrics = {"object": args.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
                "episodes_per_hand": args.eval_episodes, "success": success, "criterion_steps": 30,
-               "fall": {h: r["fall"] for h, r in outcomes.items()},
+               "success_rule": args.eval_rules[0], "fall": first["fall"], "by_success_rule": by_rule,
                "train_hands": hands, "not_evaluated": skipped, "checkpoint": str(latest_checkpoint(run_dir)),
                "artifacts": artifacts}
     if info.is_distributed:
@@ -252,6 +266,8 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
                         out_dir=args.results_dir)
     if args.dump_rank_state is not None:
         dump_rank_state(args.dump_rank_state, info, runner, path)
+    for rule, r in by_rule.items():
+        print(f"success ({rule}): {r['success']}")
     print(f"success: {success}\nresult: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": run_dir}
 
