@@ -116,9 +116,9 @@ def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[s
 def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int, train_hands: list[str]
                    ) -> tuple[dict[str, dict[str, dict[str, float]]], dict[str, str]]:
     """Success and fall rate per success rule (``args.eval_rules``) and hand, 30-step criterion:
-    ``{rule: {hand: {"success": rate, "fall": rate}}}``; a test hand whose env cannot be built (no retarget net)
-    is reported instead, a training hand that cannot be is an error."""
-    outcomes: dict[str, dict[str, dict[str, float]]] = {rule: {} for rule in args.eval_rules}
+    ``{rule: {"success": {hand: rate}, "fall": {hand: rate}}}``; a test hand whose env cannot be built (no retarget
+    net) is reported instead, a training hand that cannot be is an error."""
+    by_rule: dict[str, dict[str, dict[str, float]]] = {rule: {"success": {}, "fall": {}} for rule in args.eval_rules}
     skipped = {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
@@ -127,12 +127,13 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
             continue
-        for rule in args.eval_rules:
-            outcomes[rule].update(evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30,
-                                                    success_rule=rule))
+        for rule, rates in by_rule.items():
+            outcome = evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30, success_rule=rule)
+            for key, per_hand in rates.items():
+                per_hand[hand] = outcome[hand][key]
         eval_env.close()
     check_evaluated(hands, skipped, required=tuple(train_hands))
-    return outcomes, skipped
+    return by_rule, skipped
 
 
 def export_artifacts(args: argparse.Namespace, runner: CrossDexRunner, env: GraspEnv, run_dir: Path) -> dict[str, str]:
@@ -243,8 +244,6 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     policy = runner.get_inference_policy(device=args.device)
     by_rule, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
                                       args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
-    by_rule = {rule: {key: {h: r[key] for h, r in outcomes.items()} for key in ("success", "fall")}
-               for rule, outcomes in by_rule.items()}
     first = by_rule[args.eval_rules[0]]
     success = first["success"]
     artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
