@@ -224,11 +224,38 @@ def test_student_distils_with_start_states_and_is_scored_from_grasps(captured, m
         {h: len(s) for h, s in zip(HANDS, states)}
 
 
-def test_scoring_from_grasps_needs_one_object(capsys):
-    from crossdex.rl import train_student
+def test_finetune_trains_and_is_scored_from_grasps(captured, monkeypatch, tmp_path):
+    import json
 
+    from crossdex.rl import finetune, train_teacher
+
+    cache, states = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    common = ["--device", "cpu", "--eval-envs", "2", "--eval-episodes", "2", "--allow-standin-retarget",
+              "--results-dir", str(tmp_path / "res")]
+    teacher = train_teacher.main(["--object", "box", "--hands", HANDS[0], *common, "--envs", "2", "--iters", "1",
+                                  "--eval-hands", "train", "--no-record", "--run-dir", str(tmp_path / "teacher"),
+                                  "--env", "episode_length=30"])
+    out = finetune.main(["--hand", HANDS[1], "--from", str(teacher["metrics"]["checkpoint"]), *common, "--envs", "2",
+                         "--iters", "1", "--run-dir", str(tmp_path / "ft"), "--start-state-fraction", "1.0",
+                         "--start-stages", "grasp", "--eval-from-start-states"])
+    record = json.loads(out["result_path"].read_text())
+    assert record["kind"] == "grasp_start_eval"
+    assert out["result_path"].name.startswith(f"grasp_start_eval-finetune-{HANDS[1]}-crossdex-box-")
+    assert record["config"]["start_state_fraction"] == 1.0 and record["config"]["start_state_stages"] == ["grasp"]
+    assert record["config"]["from_start_states"] is True and list(record["metrics"]["success"]) == [HANDS[1]]
+
+
+@pytest.mark.parametrize("tool, args", [
+    ("train_student", ["--objects", "025_mug,054_softball"]),
+    ("finetune", ["--hand", "leap", "--method", "no_pretrain", "--object", "025_mug,054_softball"]),
+])
+def test_scoring_from_grasps_needs_one_object(tool, args):
+    import importlib
+
+    main = importlib.import_module(f"crossdex.rl.{tool}").main
     with pytest.raises(ConfigError, match="--eval-from-start-states needs one object .* not 2: 025_mug,054_softball"):
-        train_student.main(["--objects", "025_mug,054_softball", "--eval-from-start-states"])
+        main([*args, "--eval-from-start-states"])
 
 
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():

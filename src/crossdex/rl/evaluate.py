@@ -66,17 +66,20 @@ def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criter
 
 
 def evaluate_outcomes(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
-                      success_rule: str = "consecutive") -> dict[str, dict[str, float]]:
+                      success_rule: str = "consecutive", rest_pose: bool = True) -> dict[str, dict[str, float]]:
     """``{hand: {"success": rate, "fall": rate}}`` with a deterministic ``policy`` (all objects pooled); the rest
     of the episodes ran out of time (or, rarely, exploded)."""
-    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps, success_rule=success_rule)
+    c = rollout_counts(env, policy, episodes_per_hand, criterion_steps, rest_pose, success_rule)
     return {h.name: {"success": float(c.successes[sl].sum() / c.finished[sl].sum()),
                      "fall": float(c.falls[sl].sum() / c.finished[sl].sum())} for h, sl in zip(env.hands, env.slices)}
 
 
-def evaluate(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30) -> dict[str, float]:
-    """Success rate per hand with a deterministic ``policy`` (all objects of the env pooled)."""
-    return {h: r["success"] for h, r in evaluate_outcomes(env, policy, episodes_per_hand, criterion_steps).items()}
+def evaluate(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
+             rest_pose: bool = True) -> dict[str, float]:
+    """Success rate per hand with a deterministic ``policy`` (all objects of the env pooled; ``rest_pose``: as in
+    :func:`rollout_counts`)."""
+    outcomes = evaluate_outcomes(env, policy, episodes_per_hand, criterion_steps, rest_pose=rest_pose)
+    return {h: r["success"] for h, r in outcomes.items()}
 
 
 def evaluate_by_object(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,

@@ -10,6 +10,10 @@ then only supplies the env settings, and may be left out for CrossDex's). pi0 is
 actor (:mod:`crossdex.rl.kl_ppo`); checkpoints (atomic, ``model_<iter>.pt``) keep it, so ``--resume`` continues
 with the same anchor. A missing retarget network of the hand is trained first (``crossdex.retarget.cli``) unless
 ``--allow-standin-retarget``. Ends with a deterministic 30-step-criterion evaluation and a ``finetune_eval`` JSON.
+
+With one object, ``--start-state-fraction`` starts a share of the training resets from the hand's captured states
+and ``--eval-from-start-states`` evaluates from captured grasps (a ``grasp_start_eval`` JSON, kept out of tables):
+:mod:`crossdex.rl.start_state_args`.
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
 from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
+from crossdex.rl.start_state_args import (add_start_state_args, check_one_object, parse_start_state_args,
+                                          start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import latest_checkpoint
 
 NO_PRETRAIN = "no_pretrain"
@@ -87,8 +93,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes in the final evaluation")
     p.add_argument("--eval-envs", type=int, default=None, help="envs for evaluation (default: the training env)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
+    add_start_state_args(p)
     p.add_argument("--results-dir", type=Path, default=None)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    parse_start_state_args(p, args)
+    return args
 
 
 def resolve_method(method: str | None, saved_env: dict | None, path: Path | None) -> str:
@@ -203,15 +212,18 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
     if kl_coef < 0:
         raise ConfigError(f"--kl-coef {kl_coef} must be >= 0")
     objects = resolve_objects_arg(args.object, saved_env)
+    check_one_object(args, objects)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "finetune" / run_tag(args.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
     return Plan(method, kl_coef, objects, *env_settings(saved_env), run_dir, pre, hands)
 
 
-def make_env(args: argparse.Namespace, p: Plan, num_envs: int, **overrides: Any) -> GraspEnv:
+def make_env(args: argparse.Namespace, p: Plan, num_envs: int, evaluation: bool = False,
+             **overrides: Any) -> GraspEnv:
+    """The training env or, with ``evaluation``, an evaluation env (start states: ``start_state_settings``)."""
     return env_from_settings((p.settings, p.scene_settings), num_envs=num_envs, hands=[args.hand], objects=p.objects,
                              device=args.device, seed=args.seed, allow_standin_retarget=args.allow_standin_retarget,
-                             **overrides)
+                             **start_state_settings(args, evaluation), **overrides)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -242,9 +254,10 @@ def main(argv: list[str] | None = None) -> dict:
     iterations = runner.current_learning_iteration + 1
 
     policy = runner.get_inference_policy(device=args.device)
-    separate = args.eval_envs is not None and args.eval_envs != args.envs
-    eval_env = make_env(args, p, args.eval_envs, success_steps=30) if separate else env
-    success = evaluate(eval_env, policy, args.eval_episodes, criterion_steps=30)
+    separate = args.eval_from_start_states or (args.eval_envs is not None and args.eval_envs != args.envs)
+    eval_env = make_env(args, p, args.eval_envs or args.envs, evaluation=True, success_steps=30) if separate else env
+    success = evaluate(eval_env, policy, args.eval_episodes, criterion_steps=30,
+                       rest_pose=not args.eval_from_start_states)
     metrics = {"hand": args.hand, "method": p.method, "from": infos["from"], "objects": p.objects,
                "iterations": iterations, "samples": runner.samples_done(iterations),
                "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes, "success": success,
@@ -255,9 +268,11 @@ def main(argv: list[str] | None = None) -> dict:
               "device": args.device, "method": p.method, "from": infos["from"], "kl_coef": p.kl_coef,
               "load_critic": fcfg.load_critic and p.from_pretrained, "resumed": args.resume, **p.settings,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective,
-              "mount_noise_std": env.cfg.mount_noise_std,
+              "mount_noise_std": env.cfg.mount_noise_std, **start_state_config(args),
               "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
-    path = write_result("finetune_eval", run_tag(args.hand, p.method, p.objects), metrics, config,
+    tag = run_tag(args.hand, p.method, p.objects)
+    kind, what = ("grasp_start_eval", f"finetune-{tag}") if args.eval_from_start_states else ("finetune_eval", tag)
+    path = write_result(kind, what, metrics, config,
                         device=args.device, wall_s=time.time() - t0, out_dir=args.results_dir)
     print(f"success: {success}\nKL(pi || pi0): {kl_before:.4g} -> {kl_after:.4g}\nresult: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": p.run_dir}

@@ -20,7 +20,6 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.start_states import EVAL_STAGES, parse_stages
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
@@ -31,6 +30,8 @@ from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
+from crossdex.rl.start_state_args import (add_start_state_args, check_one_object, parse_start_state_args,
+                                          start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import evaluation_hands
 
 
@@ -54,19 +55,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no-teacher-eval", dest="teacher_eval", action="store_false",
                    help="skip scoring the teachers on the same protocol (the teacher -> student gap)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
-    p.add_argument("--start-state-fraction", type=float, default=0.0,
-                   help="one object: share of the training resets that start from a captured state (a curriculum)")
-    p.add_argument("--start-stages", default=None,
-                   help="stages of those states, comma-separated: reach, approach, pregrasp, grasp (default: all in "
-                        "training; pregrasp,grasp with --eval-from-start-states)")
-    p.add_argument("--eval-from-start-states", action="store_true",
-                   help="one object: the final evaluation starts every episode from a captured state (a diagnostic)")
+    add_start_state_args(p)
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
-    try:
-        args.start_stages = None if args.start_stages is None else parse_stages(args.start_stages)
-    except ValueError as exc:
-        p.error(f"--start-stages: {exc}")
+    parse_start_state_args(p, args)
     return args
 
 
@@ -92,15 +84,10 @@ def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num
              settings: tuple[dict, dict], success_steps: int = 60, evaluation: bool = False) -> GraspEnv:
     """The training env (``--start-state-fraction`` of its resets from captured states) or, with ``evaluation``,
     an evaluation env (from captured states only with ``--eval-from-start-states``)."""
-    if evaluation:
-        fraction = 1.0 if args.eval_from_start_states else 0.0
-        stages = (args.start_stages or EVAL_STAGES) if args.eval_from_start_states else None
-    else:
-        fraction, stages = args.start_state_fraction, args.start_stages
     return env_from_settings(settings, num_envs=num_envs, hands=hands, objects=objects, device=args.device,
                              seed=args.seed, student_obs=True, success_steps=success_steps,
-                             allow_standin_retarget=args.allow_standin_retarget, start_state_fraction=fraction,
-                             start_state_stages=stages)
+                             allow_standin_retarget=args.allow_standin_retarget,
+                             **start_state_settings(args, evaluation))
 
 
 def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: list[str], objects: list[str],
@@ -140,9 +127,7 @@ def main(argv: list[str] | None = None) -> dict:
     hands = resolve_hands(args.hands)
     objects = resolve_scene_objects(args.objects)
     tag = args.objects if args.objects in ("all", "ycb5") else f"{len(objects)}obj"
-    if args.eval_from_start_states and len(objects) > 1:
-        raise ConfigError(f"--eval-from-start-states needs one object (start states are captured per hand and "
-                          f"object), not {len(objects)}: {','.join(objects)}")
+    check_one_object(args, objects)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "student" / tag
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = find_experts(objects, args.experts, args.teacher_runs)
@@ -179,9 +164,7 @@ def main(argv: list[str] | None = None) -> dict:
               "device": args.device, "experts": {o: str(p) for o, p in checkpoints.items()}, **settings[0],
               "scene": settings[1],
               "dagger": {k: v for k, v in cfg.__dict__.items() if k != "student"}, "student": cfg.student.to_dict(),
-              "resumed": args.resume, "start_state_fraction": args.start_state_fraction,
-              "start_state_stages": None if args.start_stages is None else list(args.start_stages),
-              "from_start_states": args.eval_from_start_states}
+              "resumed": args.resume, **start_state_config(args)}
     kind = "grasp_start_eval" if args.eval_from_start_states else "student_eval"
     what = f"student-{tag}" if args.eval_from_start_states else tag
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
