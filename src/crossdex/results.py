@@ -50,7 +50,8 @@ def device_name(device: str) -> str:
 
 def write_result(kind: str, what: str, metrics: dict[str, Any], config: dict[str, Any], *, device: str,
                  wall_s: float, out_dir: Path | None = None, command: str | None = None) -> Path:
-    """Write ``<kind>-<what>-<date>.json`` and return its path."""
+    """Write ``<kind>-<what>-<date>.json`` (``...-<date>-2.json`` and on if another process wrote that name in the
+    same second: a result is never overwritten) and return its path."""
     now = dt.datetime.now(dt.timezone.utc)
     record = {
         "kind": kind,
@@ -64,6 +65,23 @@ def write_result(kind: str, what: str, metrics: dict[str, Any], config: dict[str
     }
     out_dir = RESULTS_DIR if out_dir is None else Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"{kind}-{what}-{now.strftime('%Y%m%dT%H%M%S')}.json"
-    path.write_text(json.dumps(record, indent=2, default=str) + "\n")
-    return path
+    return _write_new(out_dir, f"{kind}-{what}-{now.strftime('%Y%m%dT%H%M%S')}",
+                      json.dumps(record, indent=2, default=str) + "\n")
+
+
+def _write_new(out_dir: Path, stem: str, text: str) -> Path:
+    """Write ``text`` to a temporary file, then link it to the first free name ``stem.json``, ``stem-2.json``, ...:
+    complete when it appears, and never in place of another result."""
+    tmp = out_dir / f".{stem}.{os.getpid()}.tmp"
+    tmp.write_text(text)
+    try:
+        for n in range(1, 1000):
+            path = out_dir / (f"{stem}.json" if n == 1 else f"{stem}-{n}.json")
+            try:
+                os.link(tmp, path)
+                return path
+            except FileExistsError:
+                continue
+        raise FileExistsError(f"{out_dir}: 999 results named {stem}*.json")
+    finally:
+        tmp.unlink()

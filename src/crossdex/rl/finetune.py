@@ -274,7 +274,10 @@ def main(argv: list[str] | None = None) -> dict:
     kind, what = ("grasp_start_eval", f"finetune-{tag}") if args.eval_from_start_states else ("finetune_eval", tag)
     path = write_result(kind, what, metrics, config,
                         device=args.device, wall_s=time.time() - t0, out_dir=args.results_dir)
-    print(f"success: {success}\nKL(pi || pi0): {kl_before:.4g} -> {kl_after:.4g}\nresult: {path}")
+    print(f"success: {success}")
+    if p.from_pretrained:
+        print(f"KL(pi || pi0): {kl_before:.4g} -> {kl_after:.4g}")
+    print(f"result: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": p.run_dir}
 
 
