@@ -39,7 +39,7 @@ from crossdex.rl.evaluate import evaluate
 from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.start_state_args import (add_start_state_args, check_one_object, parse_start_state_args,
-                                          start_state_config, start_state_settings)
+                                          result_name, start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import latest_checkpoint
 
 NO_PRETRAIN = "no_pretrain"
@@ -270,8 +270,7 @@ def main(argv: list[str] | None = None) -> dict:
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective,
               "mount_noise_std": env.cfg.mount_noise_std, **start_state_config(args),
               "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
-    tag = run_tag(args.hand, p.method, p.objects)
-    kind, what = ("grasp_start_eval", f"finetune-{tag}") if args.eval_from_start_states else ("finetune_eval", tag)
+    kind, what = result_name(args, "finetune_eval", run_tag(args.hand, p.method, p.objects), "finetune")
     path = write_result(kind, what, metrics, config,
                         device=args.device, wall_s=time.time() - t0, out_dir=args.results_dir)
     print(f"success: {success}")

@@ -55,3 +55,9 @@ def start_state_config(args: argparse.Namespace) -> dict[str, Any]:
     return {"start_state_fraction": args.start_state_fraction,
             "start_state_stages": None if args.start_stages is None else list(args.start_stages),
             "from_start_states": args.eval_from_start_states}
+
+
+def result_name(args: argparse.Namespace, kind: str, what: str, tool: str) -> tuple[str, str]:
+    """``(kind, what)`` of a run's result JSON: ``(kind, what)``, or with ``--eval-from-start-states`` a
+    ``grasp_start_eval`` named ``<tool>-<what>`` (kept out of the tables)."""
+    return ("grasp_start_eval", f"{tool}-{what}") if args.eval_from_start_states else (kind, what)

@@ -31,7 +31,7 @@ from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
 from crossdex.rl.start_state_args import (add_start_state_args, check_one_object, parse_start_state_args,
-                                          start_state_config, start_state_settings)
+                                          result_name, start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import evaluation_hands
 
 
@@ -165,8 +165,7 @@ def main(argv: list[str] | None = None) -> dict:
               "scene": settings[1],
               "dagger": {k: v for k, v in cfg.__dict__.items() if k != "student"}, "student": cfg.student.to_dict(),
               "resumed": args.resume, **start_state_config(args)}
-    kind = "grasp_start_eval" if args.eval_from_start_states else "student_eval"
-    what = f"student-{tag}" if args.eval_from_start_states else tag
+    kind, what = result_name(args, "student_eval", tag, "student")
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
     print(f"student success: {metrics['success']}\nteacher success: {metrics['teacher_success']}\nresult: {path}")
