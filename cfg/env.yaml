@@ -34,6 +34,9 @@ success_rule: consecutive                # consecutive: success_steps lifted ste
                                          # object (official code's test); docs/environment.md
 fall_height: 0.2                         # object base below this height -> terminated (table top 0.3)
 reset_arm_noise: 0.2                     # rad, uniform, around the zero pose
+reset_arm_noise_unit: rad                # rad: uniform within +-reset_arm_noise rad of zero; range: each joint uniform
+                                         # in reset_arm_noise x [lower, upper] of its limits (official CrossDex code,
+                                         # resetDofPosRandomInterval 0.2: up to +-0.45-1.26 rad on the RM65)
 reset_object_xy_noise: 0.01              # m, uniform
 mount_noise_std: 0.01                    # m per axis, Gaussian, resampled at every reset
 friction_range: null                     # e.g. [0.7, 1.3]: per-world scaling of object friction

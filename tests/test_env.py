@@ -258,6 +258,26 @@ def test_reset_touches_only_the_chosen_envs():
     assert (env.episode_length_buf[chosen] == 0).all()
 
 
+@pytest.mark.parametrize("unit", ["rad", "range"])
+def test_reset_arm_noise_bounds(unit):
+    """rad: every arm joint within +-0.2 rad of zero; range: within 0.2 x [lower, upper] of its limits, which for
+    the RM65's wider joints (the wrist's +-6.28 rad) reaches well beyond 0.2 rad."""
+    env = make_env(reset_arm_noise=0.2, reset_arm_noise_unit=unit)
+    for g in env.groups:
+        q = g.qpos[:, g.arm_qadr]
+        lo, hi = (-0.2, 0.2) if unit == "rad" else (0.2 * g.arm_lo, 0.2 * g.arm_hi)
+        assert (q >= lo - 1e-6).all() and (q <= hi + 1e-6).all()
+    q = torch.cat([g.qpos[:, g.arm_qadr] for g in env.groups])
+    assert (q.abs().max() > 0.3) == (unit == "range")
+
+
+def test_reset_arm_noise_rejects_a_bad_unit_or_fraction():
+    with pytest.raises(ConfigError, match="reset_arm_noise_unit 'deg' is not one of rad, range"):
+        load_env_cfg(reset_arm_noise_unit="deg")
+    with pytest.raises(ConfigError, match="reset_arm_noise 1.5 must be >= 0 and <= 1"):
+        load_env_cfg(reset_arm_noise=1.5, reset_arm_noise_unit="range")
+
+
 def test_same_seed_same_first_50_steps():
     runs = []
     for _ in range(2):

@@ -14,6 +14,7 @@ from crossdex.scene.variants import check_scales
 ACTION_MODES = ("eigengrasp", "raw")
 ARM_ACTIONS = ("absolute", "delta", "cartesian")
 SUCCESS_RULES = ("consecutive", "cumulative", "forced_lift")
+RESET_NOISE_UNITS = ("rad", "range")
 
 
 def check_success_rule(rule: str) -> None:
@@ -51,6 +52,7 @@ class GraspEnvCfg:
     success_rule: str = "consecutive"
     fall_height: float = 0.2
     reset_arm_noise: float = 0.2
+    reset_arm_noise_unit: str = "rad"
     reset_object_xy_noise: float = 0.01
     mount_noise_std: float = 0.01
     friction_range: tuple[float, float] | None = None
@@ -72,6 +74,13 @@ class GraspEnvCfg:
         for name, unit in (("arm_delta_scale", "rad"), ("arm_linear_scale", "m"), ("arm_angular_scale", "rad")):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} {getattr(self, name)} must be > 0 ({unit} per step at action 1)")
+        if self.reset_arm_noise_unit not in RESET_NOISE_UNITS:
+            raise ConfigError(f"reset_arm_noise_unit {self.reset_arm_noise_unit!r} is not one of "
+                              f"{', '.join(RESET_NOISE_UNITS)}")
+        if not 0.0 <= self.reset_arm_noise <= (1.0 if self.reset_arm_noise_unit == "range" else float("inf")):
+            raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0"
+                              + (" and <= 1 (a fraction of the joint limits)" if self.reset_arm_noise_unit == "range"
+                                 else " (rad)"))
         if not self.arm_ik_damping >= 0.0:
             raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be >= 0")
         if not 0.0 < self.action_moving_average <= 1.0:

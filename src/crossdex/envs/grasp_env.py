@@ -357,8 +357,7 @@ class GraspEnv(VecEnv):
             local, n = ids - sl.start, len(ids)
             qpos = g.qpos[local]
             qpos[:] = torch.tensor(g.mjm.qpos0, dtype=qpos.dtype, device=self.device)
-            noise = (torch.rand(n, NUM_ARM, device=self.device, generator=self.gen) * 2 - 1) * cfg.reset_arm_noise
-            arm = torch.minimum(torch.maximum(noise, g.arm_lo), g.arm_hi)
+            arm = self._reset_arm_q(g, n)
             qpos[:, g.arm_qadr] = arm
             qpos[:, g.hand_qadr] = self._reset_hand_q[i]
             xy = (torch.rand(n, 2, device=self.device, generator=self.gen) * 2 - 1) * cfg.reset_object_xy_noise
@@ -397,6 +396,15 @@ class GraspEnv(VecEnv):
                 self.actions[ids, :NUM_ARM] = 0.0
         for v in self.episode_sums.values():
             v[env_ids] = 0.0
+
+    def _reset_arm_q(self, g: HandGroup, n: int) -> torch.Tensor:
+        """``n`` arm poses around zero: uniform within +-``reset_arm_noise`` rad (unit ``rad``), or within
+        ``reset_arm_noise`` x [lower, upper] of each joint's limits (unit ``range``: the official code's
+        ``resetDofPosRandomInterval``); clamped to the limits."""
+        u = torch.rand(n, NUM_ARM, device=self.device, generator=self.gen)
+        f = self.cfg.reset_arm_noise
+        q = f * (g.arm_lo + (g.arm_hi - g.arm_lo) * u) if self.cfg.reset_arm_noise_unit == "range" else (2 * u - 1) * f
+        return torch.minimum(torch.maximum(q, g.arm_lo), g.arm_hi)
 
     def _reset_from_start_states(self, i: int, g: HandGroup, local: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Overwrite a ``start_state_fraction`` share of the just-reset worlds ``local`` of group ``i`` with random
