@@ -20,6 +20,8 @@ hand_kp: 3.0
 hand_damping: 0.1
 hand_armature: 0.001
 hand_force_limit: 1.0               # N m; keeps finger impacts gentle (penetration < 5 mm)
+robot_gravity_compensation: false   # true: arm and hand bodies feel no gravity (MuJoCo gravcomp), as the
+                                    # official code's disable_gravity; false: the drives hold them (sag ~1 cm at rest)
 enforce_couplings: true             # coupled joints follow their drivers (false: independent, as in CrossDex)
 hand_self_collision: false
 hand_table_collision: true

@@ -14,6 +14,7 @@ from crossdex.kinematics import HandKinematics
 from crossdex.scene.builder import ARM_JOINTS, build_scene_spec
 from crossdex.scene.config import load_scene_cfg
 from crossdex.scene.urdf import urdf_spec
+from crossdex.sim import WarpSim
 
 PAPER_DOF = {"shadow": 22, "allegro": 16, "svh": 20, "ability": 10, "leap": 16, "inspire": 12}
 
@@ -33,6 +34,33 @@ def test_counts_match_registry_and_paper(hand):
     assert m.neq == len(cfg.coupled_joints)
     assert info.actuators == ARM_JOINTS + cfg.actuated_joints
     assert len(info.tip_sites) == len(cfg.fingertip_links)
+
+
+@pytest.mark.parametrize("gravcomp", [False, True])
+def test_robot_gravity_compensation_removes_the_arm_sag(gravcomp):
+    """Driven to the zero pose for 1 s, the stretched-out arm sags under gravity by several mm (kp 1000); with
+    gravity compensation the palm stays where the kinematics put it, in C MuJoCo and in MuJoCo Warp."""
+    m, info = compiled_scene("allegro", None, robot_gravity_compensation=gravcomp)
+    assert (m.ngravcomp > 0) == gravcomp
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    palm = m.site(info.palm_site).id
+    nominal = d.site_xpos[palm].copy()
+    d.ctrl[:] = np.clip(0.0, m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1])
+    steps = int(1.0 / m.opt.timestep)
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+    sag = nominal[2] - d.site_xpos[palm][2]
+    assert (sag < 1e-3) if gravcomp else (sag > 3e-3)
+    if not gravcomp:
+        return
+    sim = WarpSim(m, 2, substeps=1, nconmax=8, njmax=64, device="cpu")
+    sim.view(sim.data.ctrl)[:] = torch.as_tensor(d.ctrl, dtype=torch.float32)
+    for _ in range(steps):
+        sim.step()
+    sim.synchronize()
+    np.testing.assert_allclose(sim.view(sim.data.site_xpos)[:, palm].numpy(), np.stack([d.site_xpos[palm]] * 2),
+                               atol=5e-4)
 
 
 def test_couplings_can_be_switched_off():

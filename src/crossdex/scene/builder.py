@@ -181,6 +181,9 @@ def build_scene_spec(hand: str | HandCfg, obj: str | None = None, cfg: SceneCfg 
     spec.modelname = f"rm65_{hand.name}"
     base = spec.worldbody.first_body()
     base.pos, base.quat = cfg.arm_base_pos, cfg.arm_base_quat
+    if cfg.robot_gravity_compensation:  # the official code's disable_gravity for the robot asset
+        for body in _subtree_bodies(base):
+            body.gravcomp = 1.0
     _setup_geoms(spec, hand, cfg)
     actuators = _setup_joints(spec, hand, cfg)
     tips = _add_sites(spec, hand)

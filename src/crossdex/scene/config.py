@@ -33,6 +33,7 @@ class SceneCfg:
     hand_damping: float = 0.1
     hand_armature: float = 0.001
     hand_force_limit: float = 1.0
+    robot_gravity_compensation: bool = False  # gravcomp on every arm and hand body (official: no gravity)
     enforce_couplings: bool = True
     hand_self_collision: bool = False
     hand_table_collision: bool = True
