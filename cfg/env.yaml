@@ -50,4 +50,6 @@ start_state_stages: null                 # which captured stages those resets us
 reward:
   distance_clip: 0.5                     # tip and palm distances capped here in r_dis (official CrossDex code)
   object_point: com                      # distances and H from the object's centre of mass ("base": frame origin)
+  lift_bonus: near                       # r_height's 1/(|H-0.6|+1): near = whenever the hand is near (the paper's
+                                         # formula); at_goal = only within 5 cm of the goal height (official code)
   fall_penalty: 0.0                      # subtracted when the object falls off the table (paper: none; docs/training.md)

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.rewards import RewardCfg
+from crossdex.envs.rewards import RewardCfg, reward_terms
 from crossdex.errors import ConfigError
 from crossdex.scene.config import load_scene_cfg
 
@@ -100,6 +100,21 @@ def test_reward_matches_numpy_reference():
     clip = cfg.distance_clip
     expected = -2 * np.minimum(tip, clip) - np.minimum(palm, clip) + r_height - 0.3 * xy
     np.testing.assert_allclose(rew.numpy()[keep.numpy()], expected[keep.numpy()], rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("lift_bonus", ["near", "at_goal"])
+def test_lift_bonus_known_values(lift_bonus):
+    """r_height with the hand near: on the table (H 0.3), halfway (0.45) and at the goal (0.6); "at_goal" pays the
+    1/(|H-0.6|+1) term only within 5 cm of the goal (the official code), so resting at the object earns 0."""
+    h = torch.tensor([0.3, 0.45, 0.6, 0.3])
+    tip, palm = torch.tensor([0.05, 0.05, 0.05, 0.3]), torch.tensor([0.1, 0.1, 0.1, 0.4])  # the last one is far
+    zeros = torch.zeros(4)
+    r = reward_terms(tip, palm, h, zeros, zeros.bool(), RewardCfg(lift_bonus=lift_bonus))["r_height"]
+    near = [0.9 - 0.6 - 0.3 + 1 / 1.3, 0.9 - 0.3 - 0.15 + 1 / 1.15, 1.9, 0.0]
+    at_goal = [0.0, 0.9 - 0.3 - 0.15, 1.9, 0.0]
+    np.testing.assert_allclose(r.numpy(), near if lift_bonus == "near" else at_goal, atol=1e-6)
+    with pytest.raises(ConfigError, match="reward.lift_bonus 'always' is not one of near, at_goal"):
+        load_env_cfg(reward={"lift_bonus": "always"})
 
 
 def _hold_object_below_palm(env: GraspEnv, drop: float) -> float:

@@ -11,6 +11,7 @@ import torch
 
 
 OBJECT_POINTS = ("com", "base")
+LIFT_BONUSES = ("near", "at_goal")
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,10 @@ class RewardCfg:
     # bound; the "near" tests and the success condition use the raw distances. None: no cap.
     distance_clip: float | None = 0.5
     goal_height: float = 0.6  # H target (m); H starts at the table top, 0.3
+    # Where r_height's last term 1 / (|H - goal| + 1) is paid: "near": whenever the hand is near the object (the
+    # paper's formula), so a hand resting at the object on the table earns 0.77 a step; "at_goal": only within
+    # height_tolerance of the goal height (the official code's reward_v2 "bonus"), where that hand earns 0.
+    lift_bonus: str = "near"
     height_tolerance: float = 0.05
     tip_near: float = 0.12  # mean fingertip-object distance that counts as "near"
     palm_near: float = 0.15  # palm-object distance that counts as "near"
@@ -36,10 +41,12 @@ class RewardCfg:
     fall_penalty: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.object_point not in OBJECT_POINTS:
-            from crossdex.errors import ConfigError
+        from crossdex.errors import ConfigError
 
+        if self.object_point not in OBJECT_POINTS:
             raise ConfigError(f"reward.object_point {self.object_point!r} is not one of {', '.join(OBJECT_POINTS)}")
+        if self.lift_bonus not in LIFT_BONUSES:
+            raise ConfigError(f"reward.lift_bonus {self.lift_bonus!r} is not one of {', '.join(LIFT_BONUSES)}")
 
 
 def near_object(tip_dist: torch.Tensor, palm_dist: torch.Tensor, cfg: RewardCfg) -> torch.Tensor:
@@ -65,7 +72,10 @@ def reward_terms(tip_dist: torch.Tensor, palm_dist: torch.Tensor, height: torch.
         tip_dist, palm_dist = tip_dist.clamp(max=cfg.distance_clip), palm_dist.clamp(max=cfg.distance_clip)
     r_dis = -cfg.tip_weight * tip_dist - cfg.palm_weight * palm_dist
     err = (height - cfg.goal_height).abs()
-    shaped = 0.9 - 2.0 * err + (height - cfg.goal_height) + 1.0 / (err + 1.0)
+    bonus = 1.0 / (err + 1.0)
+    if cfg.lift_bonus == "at_goal":
+        bonus = torch.where(err <= cfg.height_tolerance, bonus, torch.zeros_like(bonus))
+    shaped = 0.9 - 2.0 * err + (height - cfg.goal_height) + bonus
     r_height = torch.where(near_object(tip_dist, palm_dist, cfg), shaped, torch.zeros_like(shaped))
     r_xy = -cfg.xy_weight * xy_dist
     r_success = cfg.success_bonus * success.to(tip_dist.dtype)
