@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import types
 import typing
@@ -11,12 +12,30 @@ from typing import Any, TypeVar
 import yaml
 
 from crossdex.errors import ConfigError
+from crossdex.paths import CFG_DIR
 
 T = TypeVar("T")
 
 
+_FIRST_READ: dict[Path, Any] = {}
+
+
 def read_yaml(path: Path) -> dict[str, Any]:
-    """Read a YAML mapping; a missing file or a non-mapping document raises :class:`ConfigError`."""
+    """Read a YAML mapping; a missing file or a non-mapping document raises :class:`ConfigError`.
+
+    The project's own defaults (files under ``cfg/``) are read once per process and then served from memory, so a
+    long run keeps the defaults of the code it imported: a ``cfg/env.yaml`` that gains a key while a teacher trains
+    does not break that teacher's final evaluation."""
+    path = Path(path).resolve()
+    if path in _FIRST_READ:
+        return copy.deepcopy(_FIRST_READ[path])
+    data = _parse_yaml(path)
+    if CFG_DIR.resolve() in path.parents:
+        _FIRST_READ[path] = copy.deepcopy(data)
+    return data
+
+
+def _parse_yaml(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError(f"config file {path} not found")
     try:
