@@ -47,6 +47,12 @@ def _parse_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
+def check_choice(name: str, value: object, valid: typing.Sequence[str]) -> None:
+    """A one-line :class:`ConfigError` unless ``value`` is one of ``valid``: "<name> <value> is not one of ..."."""
+    if value not in valid:
+        raise ConfigError(f"{name} {value!r} is not one of {', '.join(valid)}")
+
+
 def _convert(tp: Any, value: Any, where: str) -> Any:
     origin = typing.get_origin(tp)
     if dataclasses.is_dataclass(tp) and isinstance(value, dict):

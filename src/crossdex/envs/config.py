@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from crossdex.config import from_dict, read_yaml
+from crossdex.config import check_choice, from_dict, read_yaml
 from crossdex.envs.rewards import RewardCfg
 from crossdex.envs.start_states import check_stages
 from crossdex.errors import ConfigError
@@ -19,8 +19,7 @@ RESET_NOISE_UNITS = ("rad", "range")
 
 def check_success_rule(rule: str) -> None:
     """A one-line :class:`ConfigError` unless ``rule`` is one of :data:`SUCCESS_RULES`."""
-    if rule not in SUCCESS_RULES:
-        raise ConfigError(f"success_rule {rule!r} is not one of {', '.join(SUCCESS_RULES)}")
+    check_choice("success_rule", rule, SUCCESS_RULES)
 
 
 @dataclass(frozen=True)
@@ -64,19 +63,15 @@ class GraspEnvCfg:
     reward: RewardCfg = field(default_factory=RewardCfg)
 
     def __post_init__(self) -> None:
-        if self.action_mode not in ACTION_MODES:
-            raise ConfigError(f"action_mode {self.action_mode!r} is not one of {', '.join(ACTION_MODES)}")
+        check_choice("action_mode", self.action_mode, ACTION_MODES)
         if self.num_envs < len(self.hands):
             raise ConfigError(f"num_envs {self.num_envs} is smaller than the number of hands ({len(self.hands)})")
         check_success_rule(self.success_rule)
-        if self.arm_action not in ARM_ACTIONS:
-            raise ConfigError(f"arm_action {self.arm_action!r} is not one of {', '.join(ARM_ACTIONS)}")
+        check_choice("arm_action", self.arm_action, ARM_ACTIONS)
         for name, unit in (("arm_delta_scale", "rad"), ("arm_linear_scale", "m"), ("arm_angular_scale", "rad")):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} {getattr(self, name)} must be > 0 ({unit} per step at action 1)")
-        if self.reset_arm_noise_unit not in RESET_NOISE_UNITS:
-            raise ConfigError(f"reset_arm_noise_unit {self.reset_arm_noise_unit!r} is not one of "
-                              f"{', '.join(RESET_NOISE_UNITS)}")
+        check_choice("reset_arm_noise_unit", self.reset_arm_noise_unit, RESET_NOISE_UNITS)
         if not 0.0 <= self.reset_arm_noise <= (1.0 if self.reset_arm_noise_unit == "range" else float("inf")):
             raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0"
                               + (" and <= 1 (a fraction of the joint limits)" if self.reset_arm_noise_unit == "range"

@@ -41,12 +41,10 @@ class RewardCfg:
     fall_penalty: float = 0.0
 
     def __post_init__(self) -> None:
-        from crossdex.errors import ConfigError
+        from crossdex.config import check_choice
 
-        if self.object_point not in OBJECT_POINTS:
-            raise ConfigError(f"reward.object_point {self.object_point!r} is not one of {', '.join(OBJECT_POINTS)}")
-        if self.lift_bonus not in LIFT_BONUSES:
-            raise ConfigError(f"reward.lift_bonus {self.lift_bonus!r} is not one of {', '.join(LIFT_BONUSES)}")
+        check_choice("reward.object_point", self.object_point, OBJECT_POINTS)
+        check_choice("reward.lift_bonus", self.lift_bonus, LIFT_BONUSES)
 
 
 def near_object(tip_dist: torch.Tensor, palm_dist: torch.Tensor, cfg: RewardCfg) -> torch.Tensor:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from crossdex.config import from_dict, read_yaml
+from crossdex.config import check_choice, from_dict, read_yaml
 from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
 
@@ -49,8 +49,7 @@ class SceneCfg:
 
     def __post_init__(self) -> None:
         for key, valid in (("integrator", INTEGRATORS), ("cone", CONES), ("hand_collision", HAND_COLLISIONS)):
-            if getattr(self, key) not in valid:
-                raise ConfigError(f"scene {key} {getattr(self, key)!r} is not one of {', '.join(valid)}")
+            check_choice(f"scene {key}", getattr(self, key), valid)
         if self.contact_solref[0] < 2 * self.timestep:
             raise ConfigError(f"scene contact_solref time constant {self.contact_solref[0]} must be >= 2 * timestep "
                               f"({2 * self.timestep:.4f}) for a stable contact")
