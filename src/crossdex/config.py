@@ -26,12 +26,12 @@ def read_yaml(path: Path) -> dict[str, Any]:
     The project's own defaults (files under ``cfg/``) are read once per process and then served from memory, so a
     long run keeps the defaults of the code it imported: a ``cfg/env.yaml`` that gains a key while a teacher trains
     does not break that teacher's final evaluation."""
-    path = Path(path).resolve()
-    if path in _FIRST_READ:
-        return copy.deepcopy(_FIRST_READ[path])
-    data = _parse_yaml(path)
-    if CFG_DIR.resolve() in path.parents:
-        _FIRST_READ[path] = copy.deepcopy(data)
+    key = Path(path).resolve()
+    if key in _FIRST_READ:
+        return copy.deepcopy(_FIRST_READ[key])
+    data = _parse_yaml(Path(path))  # errors name the path as the caller gave it
+    if CFG_DIR.resolve() in key.parents:
+        _FIRST_READ[key] = copy.deepcopy(data)
     return data
 
 

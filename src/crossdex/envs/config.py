@@ -72,10 +72,11 @@ class GraspEnvCfg:
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} {getattr(self, name)} must be > 0 ({unit} per step at action 1)")
         check_choice("reset_arm_noise_unit", self.reset_arm_noise_unit, RESET_NOISE_UNITS)
-        if not 0.0 <= self.reset_arm_noise <= (1.0 if self.reset_arm_noise_unit == "range" else float("inf")):
-            raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0"
-                              + (" and <= 1 (a fraction of the joint limits)" if self.reset_arm_noise_unit == "range"
-                                 else " (rad)"))
+        if self.reset_arm_noise_unit == "range" and not 0.0 <= self.reset_arm_noise <= 1.0:
+            raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0 and <= 1 (a fraction of the "
+                              "joint limits)")
+        if not self.reset_arm_noise >= 0.0:
+            raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0 (rad)")
         if not self.arm_ik_damping >= 0.0:
             raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be >= 0")
         if not 0.0 < self.action_moving_average <= 1.0:

@@ -402,8 +402,8 @@ class GraspEnv(VecEnv):
         ``reset_arm_noise`` x [lower, upper] of each joint's limits (unit ``range``: the official code's
         ``resetDofPosRandomInterval``); clamped to the limits."""
         u = torch.rand(n, NUM_ARM, device=self.device, generator=self.gen)
-        f = self.cfg.reset_arm_noise
-        q = f * (g.arm_lo + (g.arm_hi - g.arm_lo) * u) if self.cfg.reset_arm_noise_unit == "range" else (2 * u - 1) * f
+        lo, hi = (g.arm_lo, g.arm_hi) if self.cfg.reset_arm_noise_unit == "range" else (-1.0, 1.0)
+        q = self.cfg.reset_arm_noise * (lo + (hi - lo) * u)
         return torch.minimum(torch.maximum(q, g.arm_lo), g.arm_hi)
 
     def _reset_from_start_states(self, i: int, g: HandGroup, local: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
