@@ -53,3 +53,5 @@ reward:
   lift_bonus: near                       # r_height's 1/(|H-0.6|+1): near = whenever the hand is near (the paper's
                                          # formula); at_goal = only within 5 cm of the goal height (official code)
   fall_penalty: 0.0                      # subtracted when the object falls off the table (paper: none; docs/training.md)
+  max_horizontal_offset: null            # m: object farther than this in xy from its start -> r_height 0, not lifted
+                                         # (official code: 0.4; null: no limit, the paper's text)

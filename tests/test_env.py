@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.rewards import RewardCfg, reward_terms
+from crossdex.envs.rewards import RewardCfg, lifted, reward_terms
 from crossdex.errors import ConfigError
 from crossdex.scene.config import load_scene_cfg
 
@@ -115,6 +115,20 @@ def test_lift_bonus_known_values(lift_bonus):
     np.testing.assert_allclose(r.numpy(), near if lift_bonus == "near" else at_goal, atol=1e-6)
     with pytest.raises(ConfigError, match="reward.lift_bonus 'always' is not one of near, at_goal"):
         load_env_cfg(reward={"lift_bonus": "always"})
+
+
+def test_max_horizontal_offset_zeroes_lift_terms_far_from_start():
+    """With the official 0.4 m limit an object lifted to the goal but pushed 0.5 m away earns no r_height and does
+    not count as lifted; without the limit (default) it does."""
+    h, tip, palm = torch.full((2,), 0.6), torch.full((2,), 0.05), torch.full((2,), 0.1)
+    xy, no_success = torch.tensor([0.1, 0.5]), torch.zeros(2, dtype=torch.bool)
+    limited, free = RewardCfg(max_horizontal_offset=0.4), RewardCfg()
+    np.testing.assert_allclose(reward_terms(tip, palm, h, xy, no_success, limited)["r_height"].numpy(), [1.9, 0.0])
+    np.testing.assert_allclose(reward_terms(tip, palm, h, xy, no_success, free)["r_height"].numpy(), [1.9, 1.9])
+    assert lifted(h, tip, palm, xy, limited).tolist() == [True, False]
+    assert lifted(h, tip, palm, xy, free).tolist() == [True, True]
+    with pytest.raises(ConfigError, match="reward.max_horizontal_offset -0.1 must be > 0"):
+        load_env_cfg(reward={"max_horizontal_offset": -0.1})
 
 
 def _hold_object_below_palm(env: GraspEnv, drop: float) -> float:

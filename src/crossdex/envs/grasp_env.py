@@ -278,7 +278,7 @@ class GraspEnv(VecEnv):
             s = self.state()
             height = s["height"]
             xy_dist = (s["object_pos"][:, :2] - self.object_xy0).norm(dim=-1)
-            lift = lifted(height, s["tip_dist"], s["palm_dist"], self.cfg.reward)
+            lift = lifted(height, s["tip_dist"], s["palm_dist"], xy_dist, self.cfg.reward)
             near = near_object(s["tip_dist"], s["palm_dist"], self.cfg.reward)
             success, hold_over = self._count_success(lift, near)
             terms = reward_terms(s["tip_dist"], s["palm_dist"], height, xy_dist, success, self.cfg.reward)

@@ -39,12 +39,17 @@ class RewardCfg:
     # the episode with no future reward, so while the per-step reward is negative a policy gains by sweeping the
     # object off the table: see docs/training.md.
     fall_penalty: float = 0.0
+    # Once the object is farther than this (m) in xy from its start, r_height is 0 and no step counts as lifted (the
+    # official code's max_horizontal_offset, 0.4); None: no such limit (the paper's text).
+    max_horizontal_offset: float | None = None
 
     def __post_init__(self) -> None:
-        from crossdex.config import check_choice
+        from crossdex.config import ConfigError, check_choice
 
         check_choice("reward.object_point", self.object_point, OBJECT_POINTS)
         check_choice("reward.lift_bonus", self.lift_bonus, LIFT_BONUSES)
+        if self.max_horizontal_offset is not None and not self.max_horizontal_offset > 0.0:
+            raise ConfigError(f"reward.max_horizontal_offset {self.max_horizontal_offset} must be > 0 (m) or null")
 
 
 def near_object(tip_dist: torch.Tensor, palm_dist: torch.Tensor, cfg: RewardCfg) -> torch.Tensor:
@@ -52,10 +57,19 @@ def near_object(tip_dist: torch.Tensor, palm_dist: torch.Tensor, cfg: RewardCfg)
     return (tip_dist < cfg.tip_near) | (palm_dist < cfg.palm_near)
 
 
-def lifted(height: torch.Tensor, tip_dist: torch.Tensor, palm_dist: torch.Tensor, cfg: RewardCfg) -> torch.Tensor:
-    """The success condition of one step: object at the goal height, hand still near it."""
+def within_offset(xy_dist: torch.Tensor, cfg: RewardCfg) -> torch.Tensor:
+    """The object is within ``cfg.max_horizontal_offset`` of its start in xy (everywhere, without a limit)."""
+    if cfg.max_horizontal_offset is None:
+        return torch.ones_like(xy_dist, dtype=torch.bool)
+    return xy_dist <= cfg.max_horizontal_offset
+
+
+def lifted(height: torch.Tensor, tip_dist: torch.Tensor, palm_dist: torch.Tensor, xy_dist: torch.Tensor,
+           cfg: RewardCfg) -> torch.Tensor:
+    """The success condition of one step: object at the goal height, hand still near it (and the object within the
+    horizontal offset limit, if any)."""
     return ((height - cfg.goal_height).abs() <= cfg.height_tolerance) & (
-        (tip_dist <= cfg.tip_near) | (palm_dist <= cfg.palm_near))
+        (tip_dist <= cfg.tip_near) | (palm_dist <= cfg.palm_near)) & within_offset(xy_dist, cfg)
 
 
 def reward_terms(tip_dist: torch.Tensor, palm_dist: torch.Tensor, height: torch.Tensor, xy_dist: torch.Tensor,
@@ -74,7 +88,8 @@ def reward_terms(tip_dist: torch.Tensor, palm_dist: torch.Tensor, height: torch.
     if cfg.lift_bonus == "at_goal":
         bonus = torch.where(err <= cfg.height_tolerance, bonus, torch.zeros_like(bonus))
     shaped = 0.9 - 2.0 * err + (height - cfg.goal_height) + bonus
-    r_height = torch.where(near_object(tip_dist, palm_dist, cfg), shaped, torch.zeros_like(shaped))
+    paid = near_object(tip_dist, palm_dist, cfg) & within_offset(xy_dist, cfg)
+    r_height = torch.where(paid, shaped, torch.zeros_like(shaped))
     r_xy = -cfg.xy_weight * xy_dist
     r_success = cfg.success_bonus * success.to(tip_dist.dtype)
     return {"r_dis": r_dis, "r_height": r_height, "r_xy": r_xy, "r_success": r_success}
