@@ -44,7 +44,8 @@ class RewardCfg:
     max_horizontal_offset: float | None = None
 
     def __post_init__(self) -> None:
-        from crossdex.config import ConfigError, check_choice
+        from crossdex.config import check_choice
+        from crossdex.errors import ConfigError
 
         check_choice("reward.object_point", self.object_point, OBJECT_POINTS)
         check_choice("reward.lift_bonus", self.lift_bonus, LIFT_BONUSES)
