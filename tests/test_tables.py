@@ -53,7 +53,8 @@ def tables(tmp_path):
             "obs_mount_offset": False}, date="2026-12-22T10:00:00+00:00")
     _write(d, "t-box", "teacher_eval", *_teacher("box", {"shadow": 1.0}, "c", env_overrides={"start_state_fraction": 0.5,
                                                  "arm_action": "delta", "success_rule": "cumulative",
-                                                 "reward": {"fall_penalty": 10.0}},
+                                                 "reward": {"fall_penalty": 10.0},
+                                                 "reset_arm_noise_unit": "range"},
                                                  scene_overrides={"friction": [1.0, 0.005, 0.0001]},
                                                  ppo_overrides={"runner.arm_init_std": 0.1}), device="cpu")
     _write(d, "t-raw", "teacher_eval", *_teacher("025_mug", {"shadow": 0.3}, "d", action_mode="raw"))
@@ -97,7 +98,7 @@ def test_main_table_pools_runs_and_objects(tables):
     assert (box["shadow"], box["allegro"], box["train avg"], box["unseen avg"]) == ("1.000", NOT_RUN, "1.000*",
                                                                                       NOT_RUN)
     assert box["protocol"].endswith("· cpu · aids: start states 0.5, arm_action delta, success_rule cumulative, "
-                                   "fall_penalty 10.0, "
+                                   "fall_penalty 10.0, reset_arm_noise_unit range, "
                                    "friction [1.0, 0.005, 0.0001], arm_init_std 0.1")  # non-paper training aids
     mean = t.row("state teacher", "crossdex", "mean of 2 objects")
     assert (mean["shadow"], mean["allegro"]) == ("0.850", "0.500*")  # box has no allegro result

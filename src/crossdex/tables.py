@@ -202,6 +202,10 @@ def protocol(results: Sequence[Result]) -> str:
     return " · ".join(parts)
 
 
+# env overrides that training_aids names in its own words; every other env override is listed as "key value"
+_ENV_AIDS_NAMED = frozenset({"start_state_fraction", "start_state_stages", "arm_action", "success_rule", "reward"})
+
+
 def training_aids(r: Result) -> str | None:
     """The non-paper training aids of a run (start states, arm action, reward, scene and PPO overrides), or None."""
     def overrides(key: str) -> dict:
@@ -217,6 +221,7 @@ def training_aids(r: Result) -> str | None:
     aids += [f"arm_action {env['arm_action']}"] if env.get("arm_action", "absolute") != "absolute" else []
     aids += [f"success_rule {env['success_rule']}"] if env.get("success_rule", "consecutive") != "consecutive" else []
     aids += [f"{k} {v}" for k, v in sorted(reward.items())] if isinstance(reward, dict) else []
+    aids += [f"{k} {v}" for k, v in sorted(env.items()) if k not in _ENV_AIDS_NAMED]  # e.g. reset_arm_noise_unit
     aids += [f"{k} {v}" for k, v in sorted(overrides("scene_overrides").items())]
     aids += [f"{k.rsplit('.', 1)[-1]} {v}" for k, v in sorted(overrides("ppo_overrides").items())]
     return ", ".join(aids) or None
