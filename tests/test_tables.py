@@ -57,6 +57,12 @@ def tables(tmp_path):
                                                  "reset_arm_noise_unit": "range"},
                                                  scene_overrides={"friction": [1.0, 0.005, 0.0001]},
                                                  ppo_overrides={"runner.arm_init_std": 0.1}), device="cpu")
+    _write(d, "t-mustard", "teacher_eval", *_teacher("006_mustard_bottle", {"shadow": 0.95}, "h"))  # paper recipe
+    _write(d, "t-mug-i-eval", "teacher_eval",  # an evaluation that names its checkpoint's training overrides
+           {"object": "025_mug", "iterations": 100, "episodes_per_hand": 512, "success": {"shadow": 0.33},
+            "checkpoint": "/runs/i/model_99.pt"},
+           {"ckpt": "/runs/i/model_99.pt", "seed": 1, **CROSSDEX, "env_overrides": {"arm_action": "cartesian"},
+            "scene_overrides": {}, "ppo_overrides": {}}, date="2026-12-21T10:00:00+00:00")  # recipe rows by first use
     _write(d, "t-raw", "teacher_eval", *_teacher("025_mug", {"shadow": 0.3}, "d", action_mode="raw"))
     _write(d, "t-vector", "teacher_eval", *_teacher("025_mug", {h: 0.9 for h in ("shadow", "allegro", "svh", "ability")}
                                                     | {"leap": 0.3, "inspire": 0.3}, "e", objective="vector"))
@@ -93,15 +99,22 @@ def test_main_table_pools_runs_and_objects(tables):
     assert _num(mug["train avg"]) == _approx(0.4) and not mug["train avg"].endswith("*")
     # leap from the later eval of run a; run b has no unseen hand: starred
     assert (mug["leap"], mug["inspire"], mug["unseen avg"]) == ("0.700*", "0.100*", "0.400*")
+    assert mug["recipe"] == "paper"  # the eval-only result of run a takes its run's recipe
     assert mug["protocol"] == f"025_mug · seed 0/1 · 4096/8192 envs · 100 it · 512 ep/hand · {H100}"
     box = t.row("state teacher", "crossdex", "box")
     assert (box["shadow"], box["allegro"], box["train avg"], box["unseen avg"]) == ("1.000", NOT_RUN, "1.000*",
                                                                                       NOT_RUN)
-    assert box["protocol"].endswith("· cpu · aids: start states 0.5, arm_action delta, success_rule cumulative, "
-                                   "fall_penalty 10.0, reset_arm_noise_unit range, "
-                                   "friction [1.0, 0.005, 0.0001], arm_init_std 0.1")  # non-paper training aids
+    assert box["recipe"] == ("start states 0.5, arm_action delta, success_rule cumulative, fall_penalty 10.0, "
+                             "reset_arm_noise_unit range, friction [1.0, 0.005, 0.0001], arm_init_std 0.1")
+    assert box["protocol"] == "box · seed 0 · 8192 envs · 100 it · 512 ep/hand · cpu"
+    # the mean row pools the objects of one recipe (mug and mustard), not the box of another recipe
     mean = t.row("state teacher", "crossdex", "mean of 2 objects")
-    assert (mean["shadow"], mean["allegro"]) == ("0.850", "0.500*")  # box has no allegro result
+    assert (mean["recipe"], mean["shadow"], mean["allegro"]) == ("paper", "0.825", "0.500*")
+    cartesian = t.row("state teacher", "crossdex", "025_mug", "arm_action cartesian")
+    assert (cartesian["shadow"], cartesian["allegro"]) == ("0.330", NOT_RUN)
+    crossdex_rows = [row[2:4] for row in t.rows if row[:2] == ["state teacher", "crossdex"]]
+    assert crossdex_rows == [["006_mustard_bottle", "paper"], ["025_mug", "paper"], ["mean of 2 objects", "paper"],
+                             ["box", box["recipe"]], ["025_mug", "arm_action cartesian"]]
     assert t.row("state teacher", "mt_raw_a", "025_mug")["shadow"] == "0.300"
     for method in ("mt_raw_oa", "mt_raw_o"):
         row = t.row("state teacher", method)
@@ -124,11 +137,15 @@ def test_ablations_do_not_leak_into_the_main_rows(tables):
     position = t["retarget"].row("position")
     assert (position["train avg"], position["unseen avg"]) == (NOT_RUN, NOT_RUN)
     assert position["paper train / unseen"] == "0.884 / 0.500 (YCB-5)"
+    # the default under the recipe the vector run used (paper: mug and mustard); the box's recipe compares nothing
     dexpilot = t["retarget"].row("DexPilot (default)")
-    assert dexpilot["objects"] == "2" and dexpilot["train avg"].endswith("*")
-    assert _num(dexpilot["train avg"]) == _approx((0.85 + 0.5 + 0.3 + 0.1) / 4)
+    assert (dexpilot["recipe"], dexpilot["objects"]) == ("paper", "2") and dexpilot["train avg"].endswith("*")
+    assert _num(dexpilot["train avg"]) == _approx((0.825 + 0.5 + 0.3 + 0.1) / 4)
     assert dexpilot["paper train / unseen"] == "0.892 / 0.482 (YCB-5)"
-    assert t["eigengrasps"].row("9 (default)")["train avg"] == dexpilot["train avg"]
+    assert [row[0] for row in t["retarget"].rows] == ["position", "vector", "DexPilot (default)"]
+    # no other k ran: the default row points to the main table
+    nine = t["eigengrasps"].row("9 (default)")
+    assert (nine["recipe"], nine["train avg"], nine["objects"]) == ("—", "main table", "—")
     assert t["eigengrasps"].row("18")["train avg"] == NOT_RUN
     assert t["randomization"].row("mount randomization off")["train avg"] == "0.250*"
     assert t["randomization"].row("mount randomization on (default)")["train avg"] == dexpilot["train avg"]
@@ -164,7 +181,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
     for title in ("## Main results", "## Finetuning on an unseen hand", "## Ablation: retargeting objective",
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
-    assert "| vector | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
-    assert "from the 14 result files" in text
+    assert "| vector | paper | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
+    assert "from the 16 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])

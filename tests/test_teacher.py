@@ -134,6 +134,9 @@ def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
     config = json.loads(out["result_path"].read_text())["config"]
     assert config["fall_height"] == 0.15 and config["scene"]["hand_damping"] == 0.2
     assert config["action_mode"] == "eigengrasp" and config["scene"]["substeps"] == 4
+    # ... and names the overrides it was trained with, so `make tables` can give it the run's recipe
+    assert config["env_overrides"] == {"fall_height": 0.15, "episode_length": 40}
+    assert config["scene_overrides"] == {"hand_damping": 0.2} and config["ppo_overrides"] == {}
     assert out["metrics"]["success_rule"] == "consecutive"
     forced = eval_main(["--ckpt", str(latest_checkpoint(root / "run")), "--hands", "leap", "--envs-per-hand", "4",
                         "--episodes", "4", "--device", "cpu", "--allow-standin-retarget", "--results-dir",

@@ -2,10 +2,10 @@
 
 Tables: main results (state teachers per method and object, vision students), finetuning on an unseen hand, and
 the retargeting-objective, eigengrasp-count and randomization ablations; then the result kinds not tabulated.
-A row pools the results of one setup (method + ablation knobs, :mod:`crossdex.rl.baselines`): within a run (one
-checkpoint folder) the newest value per hand, then the mean over runs (seeds) and, where a row spans several
-objects, over objects. Each row names its protocol; "not run" marks a missing result. Paper numbers:
-``cfg/paper_results.yaml``.
+A row pools the results of one setup (method + ablation knobs, :mod:`crossdex.rl.baselines`) and one training
+recipe (the run's non-paper training aids, :func:`training_aids`; "paper" for none): within a run (one checkpoint
+folder) the newest value per hand, then the mean over runs (seeds) and, where a row spans several objects, over
+objects. Each row names its protocol; "not run" marks a missing result. Paper numbers: ``cfg/paper_results.yaml``.
 """
 
 from __future__ import annotations
@@ -31,6 +31,10 @@ TABULATED = ("teacher_eval", "student_eval", "finetune_eval")
 CONFIG_ALIASES = {"k": "num_eigengrasps", "objective": "retarget_objective"}
 FINETUNE_METHODS = ("crossdex", "no_pretrain", "mt_raw_a")
 PAPER = "paper (Yuan et al. 2025)"
+PAPER_RECIPE = "paper"  # a run with none of the non-paper training aids
+UNRECORDED_RECIPE = "not recorded"  # an evaluation of a run whose training result is not in the folder
+COMPARED_NOTE = ("Each knob value is compared with the default under one training recipe; \"main table\": the "
+                 "default ran only under recipes no other row of this table used.")
 HAND_ORDER = ("shadow", "allegro", "svh", "ability", "leap", "inspire")
 
 
@@ -196,14 +200,21 @@ def protocol(results: Sequence[Result]) -> str:
         if text:
             parts.append(f"seed {text}" if label == "seed" else f"{text} {label}")
     parts.append(_values(results, lambda r: r.device))
-    aids = _values(results, training_aids)
-    if aids:
-        parts.append(f"aids: {aids}")
     return " · ".join(parts)
 
 
 # env overrides that training_aids names in its own words; every other env override is listed as "key value"
 _ENV_AIDS_NAMED = frozenset({"start_state_fraction", "start_state_stages", "arm_action", "success_rule", "reward"})
+
+
+def run_recipes(results: Iterable[Result]) -> dict[str, str]:
+    """Run -> its training recipe: the training aids of the run's newest training result (``PAPER_RECIPE``: none).
+
+    Evaluation-only results (``make eval``) carry no training settings and take their run's recipe from here."""
+    recipes = {}
+    for r in sorted((r for r in results if "iters" in r.config), key=lambda r: r.date):
+        recipes[r.run] = training_aids(r) or PAPER_RECIPE
+    return recipes
 
 
 def training_aids(r: Result) -> str | None:
@@ -277,6 +288,25 @@ class Tabulator:
         self.matched: set[int] = set()
         self.paper = paper_numbers()
         self.train, self.test = paper_order(train_hand_names()), paper_order(test_hand_names())
+        self.recipes = run_recipes(self.results)
+        firsts: dict[str, str] = {}
+        for r in sorted(self.results, key=lambda r: r.date):
+            firsts.setdefault(self.recipe(r), r.date)
+        # the paper's recipe first, then in the order the recipes were first used
+        self._recipe_rank = {rec: i for i, rec in enumerate(sorted(firsts, key=lambda k: (k != PAPER_RECIPE,
+                                                                                         firsts[k], k)))}
+
+    def recipe(self, r: Result) -> str:
+        """The training recipe of a result: its own overrides where it records them (training results, newer
+        evaluations), else its run's."""
+        if "env_overrides" in r.config:
+            return training_aids(r) or PAPER_RECIPE
+        return self.recipes.get(r.run, UNRECORDED_RECIPE)
+
+    def by_recipe(self, results: Iterable[Result]) -> list[tuple[str, list[Result]]]:
+        """``results`` grouped by training recipe, the paper's first, then by first use."""
+        groups = group_by(results, self.recipe)
+        return sorted(groups.items(), key=lambda kv: self._recipe_rank[kv[0]])
 
     def select(self, kind: str, method: str | None = None, **knobs: str) -> list[Result]:
         """Results of ``kind`` (and ``method``, with the method's default knobs except ``knobs``)."""
@@ -293,40 +323,45 @@ class Tabulator:
         return out
 
     # -------------------------------------------------------------------------------------- main results
-    def _hand_row(self, policy: str, method: str, objects: str, pooled: Pooled) -> list[str]:
-        return [policy, method, objects, *[hand_cell(pooled, h) for h in self.train], hand_mean(pooled, self.train),
-                *[hand_cell(pooled, h) for h in self.test], hand_mean(pooled, self.test), protocol(pooled.results)]
+    def _hand_row(self, policy: str, method: str, objects: str, recipe: str, pooled: Pooled) -> list[str]:
+        return [policy, method, objects, recipe, *[hand_cell(pooled, h) for h in self.train],
+                hand_mean(pooled, self.train), *[hand_cell(pooled, h) for h in self.test],
+                hand_mean(pooled, self.test), protocol(pooled.results)]
 
     def _paper_row(self, policy: str, entry: dict) -> list[str]:
-        return [f"{policy}, {PAPER}", "crossdex", entry["objects"], *[DASH] * len(self.train), fmt(entry["train"]),
-                *[DASH] * len(self.test), fmt(entry["unseen"]), f"{entry['objects']}, as reported"]
+        return [f"{policy}, {PAPER}", "crossdex", entry["objects"], "as reported", *[DASH] * len(self.train),
+                fmt(entry["train"]), *[DASH] * len(self.test), fmt(entry["unseen"]), f"{entry['objects']}, as reported"]
 
     def main_table(self) -> Table:
-        cols = ["policy", "method", "objects", *self.train, "train avg", *self.test, "unseen avg", "protocol"]
+        cols = ["policy", "method", "objects", "recipe", *self.train, "train avg", *self.test, "unseen avg",
+                "protocol"]
         t = Table("Main results: success rate per hand", cols, notes=[
             f"Training hands: {', '.join(self.train)}; unseen (zero-shot): {', '.join(self.test)}. "
-            "Deterministic policy, 30-step success criterion. `*`: not every run (seed) or object of the row has "
-            "that hand; the value is the mean over those that do."])
+            "Deterministic policy, 30-step success criterion. One row per object and training recipe (the run's "
+            "non-paper training aids; \"paper\": none), a mean row where a recipe spans several objects. `*`: not "
+            "every run (seed) or object of the row has that hand; the value is the mean over those that do."])
         for policy, kind, paper in (("state teacher", "teacher_eval", "state"), ("vision student", "student_eval",
                                                                                  "student")):
             for method in method_names():
-                by_objects = group_by(self.select(kind, method), lambda r: r.objects)
-                pools = []
-                for objects in sorted(by_objects):
-                    pools.append(pool_runs(by_objects[objects]))
-                    t.rows.append(self._hand_row(policy, method, describe_objects(objects), pools[-1]))
-                if len(pools) > 1:
-                    t.rows.append(self._hand_row(policy, method, f"mean of {len(pools)} object sets"
-                                                 if kind == "student_eval" else f"mean of {len(pools)} objects",
-                                                 mean_over(pools)))
-                if not pools:
-                    t.rows.append(self._hand_row(policy, method, DASH, Pooled({}, [])))
+                grouped = self.by_recipe(self.select(kind, method))
+                for recipe, results in grouped:
+                    by_objects = group_by(results, lambda r: r.objects)
+                    pools = []
+                    for objects in sorted(by_objects):
+                        pools.append(pool_runs(by_objects[objects]))
+                        t.rows.append(self._hand_row(policy, method, describe_objects(objects), recipe, pools[-1]))
+                    if len(pools) > 1:
+                        t.rows.append(self._hand_row(policy, method, f"mean of {len(pools)} object sets"
+                                                     if kind == "student_eval" else f"mean of {len(pools)} objects",
+                                                     recipe, mean_over(pools)))
+                if not grouped:
+                    t.rows.append(self._hand_row(policy, method, DASH, DASH, Pooled({}, [])))
             t.rows.append(self._paper_row(policy, self.paper["main"][paper]))
         return t
 
     # -------------------------------------------------------------------------------------- finetuning
     def finetune_table(self) -> Table:
-        cols = ["method", "β (KL)", "hand", "objects", "success", "paper", "protocol"]
+        cols = ["method", "β (KL)", "hand", "objects", "recipe", "success", "paper", "protocol"]
         t = Table("Finetuning on an unseen hand", cols, notes=[
             "PPO + β·KL(π‖π0) from a pretrained policy (`make finetune`); No-Pretrain: same env, random init, "
             "β = 0. Success on the finetuned hand; rows over several objects are the mean over objects."])
@@ -343,14 +378,15 @@ class Tabulator:
                 rows = group_by([r for r in mine if r.metrics.get("hand") == hand],
                                 lambda r: r.metrics.get("kl_coef"))
                 if not rows:
-                    t.rows.append([method, DASH, hand, DASH, NOT_RUN, ref, DASH])
-                for beta, rs in sorted(rows.items(), key=lambda kv: (kv[0] is None, kv[0] or 0)):
-                    pools = [pool_runs(g) for g in group_by(rs, lambda r: r.objects).values()]
-                    values = [p.success[hand] for p in pools if hand in p.success]
-                    used = [r for p in pools for r in p.results]
-                    t.rows.append([method, DASH if beta is None else f"{beta:g}", hand,
-                                   describe_objects(o for r in used for o in r.objects),
-                                   fmt(_mean(values)) if values else NOT_RUN, ref, protocol(used)])
+                    t.rows.append([method, DASH, hand, DASH, DASH, NOT_RUN, ref, DASH])
+                for beta, with_beta in sorted(rows.items(), key=lambda kv: (kv[0] is None, kv[0] or 0)):
+                    for recipe, rs in self.by_recipe(with_beta):
+                        pools = [pool_runs(g) for g in group_by(rs, lambda r: r.objects).values()]
+                        values = [p.success[hand] for p in pools if hand in p.success]
+                        used = [r for p in pools for r in p.results]
+                        t.rows.append([method, DASH if beta is None else f"{beta:g}", hand,
+                                       describe_objects(o for r in used for o in r.objects), recipe,
+                                       fmt(_mean(values)) if values else NOT_RUN, ref, protocol(used)])
         return t
 
     # -------------------------------------------------------------------------------------- ablations
@@ -358,17 +394,28 @@ class Tabulator:
                        paper: dict[str, dict] | None = None, note: str = "") -> Table:
         """CrossDex state teachers with the knobs of each row changed: per hand the mean over objects.
 
-        ``paper`` maps a row's (first) knob value to ``{objects, train, unseen}``."""
-        cols = [first, "train avg", "unseen avg", "paper train / unseen", "objects", "protocol"]
-        t = Table(title, cols, notes=[note] if note else [])
+        A knob value is compared with the default under the same training recipe: the default row shows the
+        recipes some other row ran under (else it points to the main table), every other row each recipe it ran
+        under. ``paper`` maps a row's (first) knob value to ``{objects, train, unseen}``."""
+        cols = [first, "recipe", "train avg", "unseen avg", "paper train / unseen", "objects", "protocol"]
+        t = Table(title, cols, notes=[*([note] if note else []), COMPARED_NOTE])
+        default = default_ablations("crossdex")
+        found = {label: self.select("teacher_eval", "crossdex", **knobs) for label, knobs in rows}
+        is_default = {label: {**default, **knobs} == default for label, knobs in rows}
+        compared = {self.recipe(r) for label, rs in found.items() if not is_default[label] for r in rs}
         for label, knobs in rows:
-            by_objects = group_by(self.select("teacher_eval", "crossdex", **knobs), lambda r: r.objects)
-            pooled = mean_over([pool_runs(g) for g in by_objects.values()])
-            key = next(iter(knobs.values()), None)
-            ref = (paper or {}).get(key)
-            t.rows.append([label, hand_mean(pooled, self.train), hand_mean(pooled, self.test),
-                           f"{fmt(ref['train'])} / {fmt(ref['unseen'])} ({ref['objects']})" if ref else DASH,
-                           str(len(by_objects)) if by_objects else DASH, protocol(pooled.results)])
+            ref = (paper or {}).get(next(iter(knobs.values()), None))
+            ref_cell = f"{fmt(ref['train'])} / {fmt(ref['unseen'])} ({ref['objects']})" if ref else DASH
+            groups = [(rec, rs) for rec, rs in self.by_recipe(found[label])
+                      if not is_default[label] or rec in compared]
+            for recipe, rs in groups:
+                by_objects = group_by(rs, lambda r: r.objects)
+                pooled = mean_over([pool_runs(g) for g in by_objects.values()])
+                t.rows.append([label, recipe, hand_mean(pooled, self.train), hand_mean(pooled, self.test), ref_cell,
+                               str(len(by_objects)), protocol(pooled.results)])
+            if not groups:
+                cell = "main table" if found[label] else NOT_RUN  # the default, run under no compared recipe
+                t.rows.append([label, DASH, cell, cell, ref_cell, DASH, DASH])
         return t
 
     def retarget_table(self) -> Table:
@@ -419,8 +466,9 @@ def render(tables: dict[str, Table], source: str, count: int) -> str:
     head = ["# Results", "",
             f"Generated by `make tables` (`tools/make_tables.py`) from the {count} result files in `{source}`; "
             "do not edit by hand. Each row names its protocol: objects · training seeds · envs · PPO iterations · "
-            "evaluation episodes per hand · device. A row pools the runs of one setup (newest value per hand and "
-            "run, then the mean over runs and objects). \"not run\": no result yet. Paper numbers: "
+            "evaluation episodes per hand · device; the recipe column names the non-paper training aids of the row's "
+            "runs (\"paper\": none). A row pools the runs of one setup and recipe (newest value per hand and run, "
+            "then the mean over runs and objects). \"not run\": no result yet. Paper numbers: "
             "`cfg/paper_results.yaml`. Methods and knobs: [docs/finetune.md](finetune.md).", ""]
     return "\n".join(head) + "\n" + "\n".join(t.markdown() for t in tables.values())
 

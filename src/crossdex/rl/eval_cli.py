@@ -108,7 +108,8 @@ def main(argv: list[str] | None = None) -> dict:
               "criterion_steps": 30, "success_rule": args.success_rule, "train_hands": saved["hands"],
               "not_evaluated": skipped, "checkpoint": str(args.ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
-              "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys}
+              "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys,
+              **(ckpt.get("infos") or {}).get("overrides", {})}  # the training recipe, where the checkpoint has it
     if banks:
         config["start_state_banks"], config["start_state_stages"] = banks, list(stages)
     if is_student:

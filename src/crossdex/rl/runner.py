@@ -42,6 +42,9 @@ class CrossDexRunner(OnPolicyRunner):
         world_size = distributed.dist_info().world_size
         self.samples_per_iteration = env.num_envs * int(self.cfg["num_steps_per_env"]) * world_size
         self._samples_base, self._iterations_base = 0, 0
+        # The run's --env/--scene/--ppo overrides (train_teacher sets them), saved as infos.overrides so that an
+        # evaluation of the checkpoint can name the training recipe (crossdex.tables).
+        self.run_overrides: dict = {}
         if arm_init_std is not None:
             self.set_arm_init_std(float(arm_init_std))
 
@@ -77,7 +80,7 @@ class CrossDexRunner(OnPolicyRunner):
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = {"env": env_infos(self.env), "samples": self.samples_done(self.current_learning_iteration + 1),
-                          **(infos or {})}
+                          "overrides": self.run_overrides, **(infos or {})}
         atomic_save(saved, path)
         self.saved_paths.append(str(path))
         self.logger.save_model(path, self.current_learning_iteration)

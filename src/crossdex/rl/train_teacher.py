@@ -217,6 +217,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         train_cfg["save_interval"] = args.save_interval
     # Ranks other than 0 get no log dir: rsl-rl gives them no writer, so they write no logs and no checkpoints.
     runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
+    runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo}
     if args.resume:
         ckpt = resume_checkpoint(run_dir)
         infos = runner.load(str(ckpt), map_location=args.device) or {}
@@ -257,7 +258,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     config = {"object": args.object, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective, "device": args.device,
               "method": overrides_from_args(args)[0], **{k: getattr(env.cfg, k) for k in sorted(variant_keys())},
-              "env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
+              **runner.run_overrides,
               "world_size": info.world_size, "envs_per_rank": args.envs,
               "dist_backend": backend if info.is_distributed else None,
               "resumed": args.resume, "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
