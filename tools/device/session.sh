@@ -30,7 +30,8 @@ if [ "$(left "${BENCH:-0}")" -gt 60 ]; then
   timeout "$(left "$BENCH")" "${bench[@]}" --envs 8192,16384
   if [ "$(left "$BENCH")" -gt 40 ]; then
     timeout "$(left "$BENCH")" "${bench[@]}" --envs 8192 --variant stream_per_model=true --variant "${fewer[@]}" \
-      --variant hand_collision=primitive "${fewer[@]}"
+      --variant hand_collision=primitive "${fewer[@]}" \
+      --variant hand_collision=primitive "${fewer[@]}" solver_iterations=8 ls_iterations=4
   fi
   if [ "$(left "$BENCH")" -gt 40 ]; then  # the student's point clouds over the five ablation objects (issue 6)
     timeout "$(left "$BENCH")" bash tools/device/run.sh bench --steps 100 --student --envs 8192,16384 --object ycb5
