@@ -106,8 +106,9 @@ def test_resume_with_other_env_settings_is_refused(trained, tmp_path):
 def test_corrupt_checkpoint_is_rejected_with_a_clear_error(tmp_path):
     bad = tmp_path / "model_5.pt"
     bad.write_bytes(b"this is not a checkpoint")
-    with pytest.raises(CheckpointError, match="model_5.pt is corrupt"):
+    with pytest.raises(CheckpointError, match="model_5.pt is corrupt") as caught:
         load_checkpoint(bad)
+    assert "weights_only` set to `False`" not in str(caught.value) and "\n" not in str(caught.value)
     torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
     with pytest.raises(CheckpointError, match="lacks iter and one of actor_state_dict"):
         load_checkpoint(tmp_path / "other.pt")

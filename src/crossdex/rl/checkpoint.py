@@ -30,6 +30,16 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
     return path
 
 
+def _load_failure(exc: Exception) -> str:
+    """The telling part of a failed ``torch.load``: the unpickler's own complaint where torch wraps it in advice
+    (which would suggest ``weights_only=False``, never taken here), else the first line."""
+    text = str(exc)
+    if "WeightsUnpickler error:" in text:
+        text = text.split("WeightsUnpickler error:", 1)[1].strip().split("\n\n")[0]
+    lines = text.splitlines() or [""]
+    return f"{type(exc).__name__}: {' '.join(lines[0].split())[:200]}"
+
+
 def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | None = "cpu",
                     mmap: bool = False) -> dict[str, Any]:
     """Load a training checkpoint without unpickling arbitrary objects; bad files raise :class:`CheckpointError`.
@@ -42,8 +52,8 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | 
     try:
         data = torch.load(path, map_location=map_location or "cpu", weights_only=True, mmap=mmap)
     except Exception as exc:  # torch raises several types for truncated or foreign files
-        raise CheckpointError(f"checkpoint {path} is corrupt or not a torch checkpoint: "
-                              f"{str(exc).splitlines()[0][:200]}") from exc
+        raise CheckpointError(f"checkpoint {path} is corrupt or not a torch checkpoint: {_load_failure(exc)}") \
+            from exc
     if not isinstance(data, dict) or "iter" not in data or not any(k in data for k in POLICY_KEYS):
         keys = sorted(data) if isinstance(data, dict) else type(data).__name__
         raise CheckpointError(f"checkpoint {path} lacks iter and one of {', '.join(POLICY_KEYS)} (has {keys})")
