@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 
 import crossdex.config as config
@@ -31,3 +34,18 @@ def test_missing_or_non_mapping_yaml_is_a_one_line_error(tmp_path):
     bad.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="must hold a mapping, got list"):
         config.read_yaml(bad)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--object", "025_mugg"], "error: unknown object '025_mugg'; valid: 004_sugar_box"),
+    (["--object", "025_mug", "--hands", "leapp"], "error: unknown hand 'leapp'; valid: ability, allegro"),
+    (["--object", "025_mug", "--env", "bogus_key=1"], "error: cfg/env.yaml: unknown key 'bogus_key'; valid keys:"),
+])
+def test_command_with_bad_input_exits_with_one_error_line(argv, message):
+    """The commands users run end on bad input with one ``error: ...`` line and a non-zero status, no traceback."""
+    run = subprocess.run([sys.executable, "-m", "crossdex.rl.train_teacher", "--envs", "16", "--iters", "1",
+                          "--device", "cpu", *argv], capture_output=True, text=True, timeout=300)
+    lines = [line for line in run.stderr.splitlines() if line.strip() and "Warning" not in line]
+    assert run.returncode != 0
+    assert "Traceback" not in run.stderr
+    assert lines[-1].startswith(message), run.stderr[-2000:]

@@ -30,6 +30,7 @@ from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.rewards import near_object
 from crossdex.envs.scripted_grasp import power_grasp_actions
 from crossdex.envs.start_states import start_stages_option
+from crossdex.errors import run_command
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 from crossdex.scene.ik import reach
 
@@ -204,4 +205,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

@@ -19,7 +19,7 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import CrossDexError
+from crossdex.errors import CrossDexError, run_command
 from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
@@ -135,4 +135,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import torch
 
-from crossdex.errors import ConfigError, CrossDexError
+from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.results import write_result
 from crossdex.rl import distributed
 
@@ -180,7 +180,4 @@ def main(argv: list[str] | None = None) -> list[Path]:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except CrossDexError as exc:
-        sys.exit(f"error: {exc}")
+    run_command(main)

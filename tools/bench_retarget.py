@@ -26,7 +26,7 @@ from pathlib import Path
 
 import torch
 
-from crossdex.errors import CrossDexError
+from crossdex.errors import CrossDexError, run_command
 from crossdex.hands import load_hand, resolve_hands
 from crossdex.results import write_result
 from crossdex.retarget.dataset import sample_poses
@@ -154,4 +154,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from crossdex.errors import run_command
 from crossdex.hands import hand_names, load_hand
 from crossdex.results import write_result
 from crossdex.scene.builder import build_scene_spec
@@ -70,4 +71,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

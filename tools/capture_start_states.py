@@ -19,6 +19,7 @@ import crossdex  # noqa: F401  (first: it picks the headless GL backend before m
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs
 from crossdex.envs.start_states import capture_grasp_states, parse_stages, save_start_states, start_states_path
+from crossdex.errors import run_command
 
 
 def main(argv: list[str] | None = None) -> dict[str, int]:
@@ -55,4 +56,4 @@ def main(argv: list[str] | None = None) -> dict[str, int]:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

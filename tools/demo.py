@@ -16,6 +16,7 @@ import mujoco
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.errors import run_command
 from crossdex.objects import decompose
 from crossdex.paths import REPO_ROOT
 from crossdex.render import render_frame, save_png
@@ -65,4 +66,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

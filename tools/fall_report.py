@@ -17,6 +17,7 @@ import time
 import torch
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
+from crossdex.errors import run_command
 from crossdex.rl.evaluate import Fall, rollout_falls
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 
@@ -55,4 +56,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from crossdex.errors import run_command  # noqa: E402
 from crossdex.hands import load_hand, resolve_hands  # noqa: E402
 from crossdex.human import forward_kinematics, load_grab_eigengrasp  # noqa: E402
 from crossdex.human.skeleton import FINGERS, MANO_KEYPOINT_NAMES  # noqa: E402
@@ -134,4 +135,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

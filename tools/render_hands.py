@@ -10,6 +10,7 @@ import crossdex  # noqa: F401  (first: it picks the headless GL backend before m
 import mujoco
 import numpy as np
 
+from crossdex.errors import run_command
 from crossdex.hands import hand_names
 from crossdex.paths import REPO_ROOT
 from crossdex.render import SHOWCASE_ARM_POSE, render_frame, save_png
@@ -52,4 +53,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

@@ -23,6 +23,7 @@ import torch
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs, run_scripted_grasp
+from crossdex.errors import run_command
 from crossdex.results import write_result
 
 GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
@@ -79,4 +80,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

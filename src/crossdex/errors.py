@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 
 class CrossDexError(Exception):
@@ -26,3 +27,12 @@ class UnknownNameError(CrossDexError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message otherwise
         return self.args[0]
+
+
+def run_command(main: Callable[[], Any]) -> None:
+    """Run a command's ``main``: a :class:`CrossDexError` (bad hand, object, config key, asset, checkpoint) ends
+    the process with one line ``error: ...`` on stderr and exit status 1 instead of a traceback."""
+    try:
+        main()
+    except CrossDexError as exc:
+        raise SystemExit(f"error: {exc}") from None

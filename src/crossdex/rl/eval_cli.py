@@ -20,7 +20,7 @@ import torch
 from crossdex.envs import GraspEnv
 from crossdex.envs.config import SUCCESS_RULES
 from crossdex.envs.start_states import bank_summary, start_stages_option
-from crossdex.errors import CrossDexError
+from crossdex.errors import CrossDexError, run_command
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
@@ -126,4 +126,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

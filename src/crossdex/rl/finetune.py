@@ -28,7 +28,7 @@ import torch
 
 from crossdex.config import from_dict, read_yaml
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import ConfigError, CrossDexError
+from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import load_hand
 from crossdex.paths import CFG_DIR, REPO_ROOT
 from crossdex.results import write_result
@@ -281,7 +281,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except CrossDexError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    run_command(main)

@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.errors import ConfigError, CrossDexError
+from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.paths import REPO_ROOT
@@ -173,4 +173,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)

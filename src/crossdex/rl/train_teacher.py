@@ -22,7 +22,7 @@ import torch
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.config import check_success_rule
-from crossdex.errors import ConfigError, CrossDexError
+from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.paths import REPO_ROOT
 from crossdex.results import write_result
@@ -273,4 +273,4 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
 
 
 if __name__ == "__main__":
-    main()
+    run_command(main)
