@@ -17,7 +17,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from crossdex.errors import run_command
+
+from crossdex.errors import run_command  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
