@@ -1,7 +1,7 @@
 """A scripted top-down power grasp through the env's own action path: can a hand lift an object at all?
 
 The arm follows inverse-kinematics waypoints (palm facing down over the object's centre of mass: approach, grasp
-height, lift height; the palm set back along the finger axis so the object sits under the fingers' base); the hand
+height, lift height, all raised for a tall object so that the palm does not close inside it; the palm set back along the finger axis so the object sits under the fingers' base); the hand
 goes from GRAB's first eigengrasp at its minimum (open) to its maximum (power grasp) through the hand's retarget
 network. Each env of a hand tries one set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any
 object, to check that a task is physically possible for a hand before training on it).
@@ -33,6 +33,9 @@ class GraspScript:
     """Palm heights over the object's centre of mass and the phases between them."""
 
     above_com: tuple[float, float, float] = (0.13, 0.05, 0.2)  # approach, grasp, lift (m)
+    # how far the palm may sit below the object's top at grasp height (m); all three heights rise by what a taller
+    # object needs (a mustard bottle's palm would otherwise close 6 cm inside it; the mug's sits 4 mm below its rim)
+    below_top: float = 0.005
     # (from waypoint, to waypoint, hand "open"/"closed", control steps); the arm moves over the first half, then holds
     plan: tuple[tuple[int, int, str, int], ...] = ((0, 0, "open", 120), (0, 1, "open", 60), (1, 1, "closed", 60),
                                                    (1, 2, "closed", 120))
@@ -82,16 +85,39 @@ def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScrip
     g = env.groups[group]
     m, d = g.mjm, mujoco.MjData(g.mjm)
     mujoco.mj_forward(m, d)
-    com = d.xipos[g.obj_body].copy()
+    over = height_reference(m, d, g.obj_body, script)
     normal, down = np.asarray(g.hand.retarget.palm_normal), np.array([0.0, 0.0, -1.0])
     out = []
     for height in script.above_com:
-        target = com + [0.0, 0.0, height]
+        target = over + [0.0, 0.0, height]
         reach(m, d, g.info.palm_site, target, axis=normal, axis_target=down)
         finger_axis = d.site_xmat[g.palm_site].reshape(3, 3) @ np.asarray(g.hand.retarget.finger_axis)
         reach(m, d, g.info.palm_site, target - set_back * finger_axis, axis=normal, axis_target=down)
         out.append(torch.tensor(d.qpos[g.arm_qadr.numpy()], dtype=torch.float32))
     return out
+
+
+def height_reference(m: mujoco.MjModel, d: mujoco.MjData, body: int, script: GraspScript) -> np.ndarray:
+    """The point ``script.above_com`` is measured from: ``body``'s centre of mass, raised until the palm at grasp
+    height sits at most ``script.below_top`` below the object's top."""
+    over = d.xipos[body].copy()
+    over[2] = max(over[2], object_top(m, d, body) - script.below_top - script.above_com[1])
+    return over
+
+
+def object_top(m: mujoco.MjModel, d: mujoco.MjData, body: int) -> float:
+    """Height of the highest point of ``body``'s collision geoms (mesh vertices; a primitive's bounding box)."""
+    top = -np.inf
+    for geom in np.flatnonzero((m.geom_bodyid == body) & ((m.geom_contype | m.geom_conaffinity) != 0)):
+        rot = d.geom_xmat[geom].reshape(3, 3)
+        if m.geom_type[geom] == mujoco.mjtGeom.mjGEOM_MESH:
+            mesh = m.geom_dataid[geom]
+            verts = m.mesh_vert[m.mesh_vertadr[mesh]: m.mesh_vertadr[mesh] + m.mesh_vertnum[mesh]]
+            top = max(top, float((verts @ rot[2]).max() + d.geom_xpos[geom, 2]))
+        else:
+            centre, half = m.geom_aabb[geom, :3], m.geom_aabb[geom, 3:]
+            top = max(top, float(d.geom_xpos[geom, 2] + rot[2] @ centre + np.abs(rot[2]) @ half))
+    return top
 
 
 def power_grasp_actions(env: GraspEnv) -> dict[str, torch.Tensor]:
