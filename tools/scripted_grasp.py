@@ -70,6 +70,7 @@ def main(argv: list[str] | None = None) -> dict:
                "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()},
                "buffers": env.buffers.report()}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
+              "below_top": script.below_top,
               "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
               "copies": args.copies, "action_noise": args.action_noise, "noise_on": args.noise_on, "seed": args.seed,
               "scene_overrides": scene_overrides}

@@ -1,10 +1,11 @@
 """A scripted top-down power grasp through the env's own action path: can a hand lift an object at all?
 
 The arm follows inverse-kinematics waypoints (palm facing down over the object's centre of mass: approach, grasp
-height, lift height, all raised for a tall object so that the palm does not close inside it; the palm set back along the finger axis so the object sits under the fingers' base); the hand
-goes from GRAB's first eigengrasp at its minimum (open) to its maximum (power grasp) through the hand's retarget
-network. Each env of a hand tries one set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any
-object, to check that a task is physically possible for a hand before training on it).
+height, lift height, all raised alike for a tall object so that the palm does not close inside it; the palm set back
+along the finger axis so the object sits under the fingers' base); the hand goes from GRAB's first eigengrasp at its
+minimum (open) to its maximum (power grasp) through the hand's retarget network. Each env of a hand tries one
+set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any object, to check that a task is
+physically possible for a hand before training on it).
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from crossdex.scene.ik import reach
 
 @dataclass(frozen=True)
 class GraspScript:
-    """Palm heights over the object's centre of mass and the phases between them."""
+    """Palm heights over the object's centre of mass (raised alike for a tall object, ``below_top``) and the phases
+    between them."""
 
     above_com: tuple[float, float, float] = (0.13, 0.05, 0.2)  # approach, grasp, lift (m)
     # how far the palm may sit below the object's top at grasp height (m); all three heights rise by what a taller
