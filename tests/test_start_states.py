@@ -125,7 +125,7 @@ def test_start_state_stages_choose_the_resets_of_a_mixed_bank(captured, monkeypa
     monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
     for stage, closed in (("grasp", True), ("pregrasp", False)):
         env = box_env(8, start_state_fraction=1.0, start_state_stages=[stage])
-        for bank in env.start_states:
+        for [bank] in env.start_states:  # one object: one bank per hand
             assert len(bank) >= 1 and bool((bank.stage == STAGE_NAMES.index(stage)).all())
             assert bool(((bank.actions[:, 6] > 0.9) == closed).all())  # grasp states closed, pregrasp ones open
     with pytest.raises(AssetError, match=r"hold no state of stages \['reach'\] \(they hold \['grasp', 'pregrasp'\]\)"):
@@ -151,7 +151,8 @@ def test_an_upward_cartesian_twist_lifts_the_box_from_the_captured_grasps(captur
 
 @pytest.mark.parametrize("overrides, match", [
     ({"start_state_fraction": 1.5}, "start_state_fraction 1.5 must be in"),
-    ({"start_state_fraction": 0.5, "objects": ["box", "025_mug"]}, "needs one object at one scale"),
+    ({"start_state_fraction": 0.5, "objects": ["025_mug"], "object_scales": [0.9, 1.0]},
+     "needs objects at their own size"),
     ({"start_state_stages": ["grasp", "lift"]}, "start_state_stages: stages 'grasp,lift': choose from reach"),
 ])
 def test_bad_start_state_settings_are_refused(overrides, match):
@@ -182,8 +183,8 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
     assert saved["kind"] == "grasp_start_eval" and saved["config"]["from_start_states"] is True
     assert set(saved["metrics"]["success"]) == set(HANDS)
     banks = saved["config"]["start_state_banks"]
-    assert {h: banks[h]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
-    assert all(len(banks[h]["sha256"]) == 16 for h in HANDS)
+    assert {h: banks[h]["box"]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
+    assert all(len(banks[h]["box"]["sha256"]) == 16 for h in HANDS)
     # The approach report from the captured states: every palm starts near the object, so it was near at once.
     approach_report = approach_report_tool()
 
@@ -220,7 +221,7 @@ def test_student_distils_with_start_states_and_is_scored_from_grasps(captured, m
                          "--from-start-states", "--results-dir", str(tmp_path / "res")])
     saved = json.loads(res["result_path"].read_text())
     assert saved["kind"] == "grasp_start_eval" and saved["metrics"]["objects"] == ["box"]
-    assert {h: saved["config"]["start_state_banks"][h]["states"] for h in HANDS} == \
+    assert {h: saved["config"]["start_state_banks"][h]["box"]["states"] for h in HANDS} == \
         {h: len(s) for h, s in zip(HANDS, states)}
 
 
@@ -246,16 +247,42 @@ def test_finetune_trains_and_is_scored_from_grasps(captured, monkeypatch, tmp_pa
     assert record["config"]["from_start_states"] is True and list(record["metrics"]["success"]) == [HANDS[1]]
 
 
-@pytest.mark.parametrize("tool, args", [
-    ("train_student", ["--objects", "025_mug,054_softball"]),
-    ("finetune", ["--hand", "leap", "--method", "no_pretrain", "--object", "025_mug,054_softball"]),
-])
-def test_scoring_from_grasps_needs_one_object(tool, args):
-    import importlib
+def test_each_world_starts_from_the_bank_of_the_object_it_holds(tmp_path, monkeypatch):
+    """Two objects x two hands from hand-made banks that differ in the object's start xy and the last hand action:
+    every world starts where the bank of its own object and hand put it."""
+    from crossdex.envs import start_states
+    from crossdex.envs.grasp_env import NUM_ARM
 
-    main = importlib.import_module(f"crossdex.rl.{tool}").main
-    with pytest.raises(ConfigError, match="--eval-from-start-states needs one object .* not 2: 025_mug,054_softball"):
-        main([*args, "--eval-from-start-states"])
+    monkeypatch.setattr(start_states, "start_states_path", lambda obj, hand: tmp_path / obj / f"{hand}.npz")
+    objects = ["025_mug", "054_softball"]
+    env = GraspEnv(load_env_cfg(num_envs=8, hands=HANDS, objects=objects, device="cpu",
+                                allow_standin_retarget=True, reset_arm_noise=0.0))
+    marks = {}
+    for i, g in enumerate(env.groups):
+        for j, obj in enumerate(objects):
+            w = int(torch.nonzero(g.world_object == j)[0])
+            rows = lambda t: t[w:w + 1].clone().repeat(3, 1)  # noqa: E731
+            mark = torch.tensor([0.01 * (j + 1), 0.03 * (i + 1)])
+            qpos = rows(g.qpos)
+            qpos[:, g.obj_qadr:g.obj_qadr + 2] += mark
+            bank = start_states.StartStates(
+                qpos=qpos, qvel=torch.zeros_like(rows(g.qvel)), targets=rows(g.ctrl),
+                actions=torch.full((3, env.num_actions), 0.1 * (1 + j + 2 * i)), mount_offset=torch.zeros(3, 3),
+                object_xy0=qpos[:, g.obj_qadr:g.obj_qadr + 2], stage=torch.full((3,), STAGE_NAMES.index("grasp")))
+            save_start_states(bank, start_states.start_states_path(obj, HANDS[i]))
+            marks[i, j] = (qpos[0, g.obj_qadr:g.obj_qadr + 2], bank.actions[0])
+    env.close()
+    env = GraspEnv(load_env_cfg(num_envs=8, hands=HANDS, objects=objects, device="cpu",
+                                allow_standin_retarget=True, start_state_fraction=1.0))
+    for i, g in enumerate(env.groups):
+        for w in range(g.num_envs):
+            e, j = env.slices[i].start + w, int(g.world_object[w])
+            xy, actions = marks[i, j]
+            torch.testing.assert_close(g.qpos[w, g.obj_qadr:g.obj_qadr + 2], xy)
+            torch.testing.assert_close(env.object_xy0[e], xy)
+            torch.testing.assert_close(env.actions[e, NUM_ARM:], actions[NUM_ARM:])
+    assert sorted(set(env.object_index.tolist())) == [0, 1]
+    env.close()
 
 
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():

@@ -87,9 +87,9 @@ class GraspEnvCfg:
                 raise ConfigError(f"{name} {list(r)} must be [low, high] with 0 < low <= high")
         if not 0.0 <= self.start_state_fraction <= 1.0:
             raise ConfigError(f"start_state_fraction {self.start_state_fraction} must be in [0, 1]")
-        if self.start_state_fraction > 0 and (len(self.objects) > 1 or self.object_scales is not None):
-            raise ConfigError("start_state_fraction > 0 needs one object at one scale (start states are captured "
-                              f"per hand and object); got objects {list(self.objects)}, scales {self.object_scales}")
+        if self.start_state_fraction > 0 and self.object_scales is not None:
+            raise ConfigError("start_state_fraction > 0 needs objects at their own size (start states are captured "
+                              f"per hand and object at scale 1); got scales {list(self.object_scales)}")
         if self.start_state_stages is not None:
             try:
                 check_stages(tuple(self.start_state_stages))

@@ -121,12 +121,13 @@ class GraspEnv(VecEnv):
         self.common_step = 0
         self.buffers = BufferMonitor(self.groups)
         # Share of resets that start from a captured grasp (cfg.start_state_fraction; evaluations set it to 0).
+        # start_states[i][j]: the bank of group i's hand on cfg.objects[j] (a world starts from its own object's).
         self.start_state_fraction = cfg.start_state_fraction
-        self.start_states: list[StartStates] | None = None
+        self.start_states: list[list[StartStates]] | None = None
         if cfg.start_state_fraction > 0:
-            self.start_states = [load_start_states(cfg.objects[0], g.hand.name, g.mjm.nq, g.mjm.nv, g.ctrl.shape[1],
-                                                   self.num_actions, cfg.start_state_stages).to(dev)
-                                 for g in self.groups]
+            self.start_states = [[load_start_states(obj, g.hand.name, g.mjm.nq, g.mjm.nv, g.ctrl.shape[1],
+                                                    self.num_actions, cfg.start_state_stages).to(dev)
+                                  for obj in cfg.objects] for g in self.groups]
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
 
@@ -408,20 +409,25 @@ class GraspEnv(VecEnv):
 
     def _reset_from_start_states(self, i: int, g: HandGroup, local: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Overwrite a ``start_state_fraction`` share of the just-reset worlds ``local`` of group ``i`` with random
-        captured grasps (state, smoothed targets, mount offset, object start); returns their global env ids and last
-        actions, which :meth:`reset` writes after clearing the others."""
+        captured grasps of each world's own object (state, smoothed targets, mount offset, object start); returns
+        their global env ids and last actions, which :meth:`reset` writes after clearing the others."""
         chosen = local[torch.rand(len(local), device=self.device, generator=self.gen) < self.start_state_fraction]
-        bank = self.start_states[i]
-        pick = torch.randint(0, len(bank), (len(chosen),), device=self.device, generator=self.gen)
-        g.qpos[chosen] = bank.qpos[pick]
-        g.qvel[chosen] = bank.qvel[pick]
-        self.targets[i][chosen] = bank.targets[pick]
-        g.ctrl[chosen] = bank.targets[pick]
-        g.body_pos[chosen, g.mount_body] = g.mount_nominal + bank.mount_offset[pick]
-        ids = chosen + self.slices[i].start
-        self.mount_offset[ids] = bank.mount_offset[pick]
-        self.object_xy0[ids] = bank.object_xy0[pick]
-        return ids, bank.actions[pick]
+        held = g.world_object[chosen]
+        ids, actions = [], []
+        for j, bank in enumerate(self.start_states[i]):
+            worlds = chosen[held == j]
+            pick = torch.randint(0, len(bank), (len(worlds),), device=self.device, generator=self.gen)
+            g.qpos[worlds] = bank.qpos[pick]
+            g.qvel[worlds] = bank.qvel[pick]
+            self.targets[i][worlds] = bank.targets[pick]
+            g.ctrl[worlds] = bank.targets[pick]
+            g.body_pos[worlds, g.mount_body] = g.mount_nominal + bank.mount_offset[pick]
+            envs = worlds + self.slices[i].start
+            self.mount_offset[envs] = bank.mount_offset[pick]
+            self.object_xy0[envs] = bank.object_xy0[pick]
+            ids.append(envs)
+            actions.append(bank.actions[pick])
+        return torch.cat(ids), torch.cat(actions)
 
     @contextmanager
     def rest_pose_starts(self) -> Iterator["GraspEnv"]:

@@ -3,7 +3,7 @@
 The checkpoint's env settings (objects, action space, observation flags) are read from the checkpoint itself;
 ``--object`` overrides the object(s). Teachers (``model_<iter>.pt``) write a ``teacher_eval`` JSON with the success
 rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``student_eval`` JSON per hand and object.
-``--from-start-states`` (one object) starts every episode from a captured grasp instead
+``--from-start-states`` starts every episode from a captured grasp instead
 (``tools/capture_start_states.py``; a diagnostic: can the policy lift what it already holds?) and writes a
 ``grasp_start_eval`` JSON, kept out of tables. ``--success-rule forced_lift`` scores with the official code's test
 instead of 30 lifted steps in a row (results under that rule are kept out of the tables, which use one protocol).
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--allow-standin-retarget", action="store_true")
     p.add_argument("--from-start-states", action="store_true",
-                   help="every episode starts from a captured grasp (one object; a diagnostic)")
+                   help="every episode starts from a captured grasp of its object (a diagnostic)")
     p.add_argument("--start-stages", default=None,
                    help="with --from-start-states: the captured stages to start from (comma-separated; "
                         "reach, approach, pregrasp, grasp; default pregrasp,grasp)")
@@ -74,9 +74,6 @@ def main(argv: list[str] | None = None) -> dict:
         objects = list(saved["objects"])
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
-    if args.from_start_states and len(objects) > 1:
-        p.error(f"--from-start-states: one object (start states are captured per hand and object), not "
-                f"{len(objects)}: {','.join(objects)}; choose one with --object")
     env_keys, scene_keys = settings = saved_env_settings(saved)  # the physics and reward it was trained in
     per_object, skipped, banks = {o: {} for o in objects}, {}, {}
     hands = resolve_hands(args.hands)
@@ -92,7 +89,7 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"{hand}: skipped ({exc})")
             continue
         if args.from_start_states:
-            banks[hand] = bank_summary(objects[0], hand)
+            banks[hand] = {o: bank_summary(o, hand) for o in objects}
         policy = (student_policy_from_checkpoint(ckpt, args.device) if is_student
                   else policy_from_checkpoint(ckpt, env, args.device))
         rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states,
@@ -113,7 +110,8 @@ def main(argv: list[str] | None = None) -> dict:
     if banks:
         config["start_state_banks"], config["start_state_stages"] = banks, list(stages)
     if is_student:
-        what = f"student-{objects[0]}-eval" if args.from_start_states else f"{len(objects)}obj-eval"
+        one = objects[0] if len(objects) == 1 else f"{len(objects)}obj"
+        what = f"student-{one}-eval" if args.from_start_states else f"{len(objects)}obj-eval"
         metrics = {"objects": objects, "success_per_object": per_object, **common}
     else:
         what = f"{objects[0]}-eval"

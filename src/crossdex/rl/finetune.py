@@ -11,7 +11,7 @@ actor (:mod:`crossdex.rl.kl_ppo`); checkpoints (atomic, ``model_<iter>.pt``) kee
 with the same anchor. A missing retarget network of the hand is trained first (``crossdex.retarget.cli``) unless
 ``--allow-standin-retarget``. Ends with a deterministic 30-step-criterion evaluation and a ``finetune_eval`` JSON.
 
-With one object, ``--start-state-fraction`` starts a share of the training resets from the hand's captured states
+``--start-state-fraction`` starts a share of the training resets from the hand's captured states
 and ``--eval-from-start-states`` evaluates from captured grasps (a ``grasp_start_eval`` JSON, kept out of tables):
 :mod:`crossdex.rl.start_state_args`.
 """
@@ -38,7 +38,7 @@ from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
 from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
-from crossdex.rl.start_state_args import (add_start_state_args, check_one_object, parse_start_state_args,
+from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import latest_checkpoint
 
@@ -212,7 +212,6 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
     if kl_coef < 0:
         raise ConfigError(f"--kl-coef {kl_coef} must be >= 0")
     objects = resolve_objects_arg(args.object, saved_env)
-    check_one_object(args, objects)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "finetune" / run_tag(args.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
     return Plan(method, kl_coef, objects, *env_settings(saved_env), run_dir, pre, hands)

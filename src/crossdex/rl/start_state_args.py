@@ -3,7 +3,8 @@
 ``--start-state-fraction`` starts that share of the training resets from the object's captured states (the teachers'
 curriculum, ``tools/capture_start_states.py``); ``--eval-from-start-states`` scores the final evaluation from the
 captured ``pregrasp,grasp`` states (or ``--start-stages``) instead of the rest pose, a diagnostic whose result JSON
-is a ``grasp_start_eval`` (kept out of the tables). Start states are captured per hand and object, so one object only.
+is a ``grasp_start_eval`` (kept out of the tables). Start states are captured per hand and object; over several
+objects each world starts from the states of the object it holds.
 """
 
 from __future__ import annotations
@@ -12,17 +13,16 @@ import argparse
 from typing import Any
 
 from crossdex.envs.start_states import EVAL_STAGES, parse_stages
-from crossdex.errors import ConfigError
 
 
 def add_start_state_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start-state-fraction", type=float, default=0.0,
-                   help="one object: share of the training resets that start from a captured state (a curriculum)")
+                   help="share of the training resets that start from a captured state of the object (a curriculum)")
     p.add_argument("--start-stages", default=None,
                    help="stages of those states, comma-separated: reach, approach, pregrasp, grasp (default: all in "
                         "training; pregrasp,grasp with --eval-from-start-states)")
     p.add_argument("--eval-from-start-states", action="store_true",
-                   help="one object: the final evaluation starts every episode from a captured state (a diagnostic)")
+                   help="the final evaluation starts every episode from a captured state (a diagnostic)")
 
 
 def parse_start_state_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -31,13 +31,6 @@ def parse_start_state_args(p: argparse.ArgumentParser, args: argparse.Namespace)
         args.start_stages = None if args.start_stages is None else parse_stages(args.start_stages)
     except ValueError as exc:
         p.error(f"--start-stages: {exc}")
-
-
-def check_one_object(args: argparse.Namespace, objects: list[str]) -> None:
-    """Refuse ``--eval-from-start-states`` over several objects (the env refuses a training fraction itself)."""
-    if args.eval_from_start_states and len(objects) > 1:
-        raise ConfigError(f"--eval-from-start-states needs one object (start states are captured per hand and "
-                          f"object), not {len(objects)}: {','.join(objects)}")
 
 
 def start_state_settings(args: argparse.Namespace, evaluation: bool) -> dict[str, Any]:

@@ -5,7 +5,7 @@ observation (object point cloud, no object pose), each env's teacher the ``polic
 the teachers are evaluated per hand and object (training hands, then zero-shot on the unseen hands) and a
 ``student_eval`` JSON is written.
 
-With one object, ``--start-state-fraction`` starts a share of the training resets from captured states (the
+``--start-state-fraction`` starts a share of the training resets from each world's object's captured states (the
 teachers' curriculum, ``tools/capture_start_states.py``), and ``--eval-from-start-states`` scores student and
 teachers from captured grasps instead of the rest pose (a diagnostic; a ``grasp_start_eval`` JSON, kept out of
 tables).
@@ -30,7 +30,7 @@ from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
-from crossdex.rl.start_state_args import (add_start_state_args, check_one_object, parse_start_state_args,
+from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import evaluation_hands
 
@@ -127,7 +127,6 @@ def main(argv: list[str] | None = None) -> dict:
     hands = resolve_hands(args.hands)
     objects = resolve_scene_objects(args.objects)
     tag = args.objects if args.objects in ("all", "ycb5") else f"{len(objects)}obj"
-    check_one_object(args, objects)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "student" / tag
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = find_experts(objects, args.experts, args.teacher_runs)
