@@ -185,3 +185,19 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
     assert "from the 16 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])
+
+
+def test_results_of_one_run_id_are_one_run_wherever_its_checkpoint_lies(tmp_path):
+    """A run trained on the GPU machine (checkpoint under /root/runs) and evaluated here after the move (another
+    folder) is one run: its newer result replaces the older instead of being averaged with it as a second seed."""
+    def teacher(name: str, run_id: str, ckpt: str, shadow: float, date: str) -> None:
+        metrics, config = _teacher("025_mug", {"shadow": shadow}, "x")
+        _write(tmp_path, name, "teacher_eval", {**metrics, "checkpoint": ckpt, "run_id": run_id}, config, date=date)
+
+    teacher("gpu", "20261220T000000Z-aaaaaa", "/root/runs/025_mug/model_249.pt", 0.1, "2026-12-20T00:09:00+00:00")
+    teacher("cpu", "20261220T000000Z-aaaaaa", "runs/teacher/moved/model_1299.pt", 0.5, "2026-12-20T01:36:00+00:00")
+    row = build_tables(*load_results(tmp_path))["main"].row("state teacher", "crossdex", "025_mug")
+    assert row["shadow"] == "0.500"
+    teacher("other", "20261221T000000Z-bbbbbb", "/root/runs/025_mug/model_99.pt", 0.3, "2026-12-21T00:00:00+00:00")
+    row = build_tables(*load_results(tmp_path))["main"].row("state teacher", "crossdex", "025_mug")
+    assert row["shadow"] == "0.400"  # another run id in the same folder: a second run, averaged

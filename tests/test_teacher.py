@@ -72,6 +72,8 @@ def test_resume_restores_iteration_and_optimizer(trained):
     # Adam's step counter continued from the saved state instead of starting again.
     step = lambda ckpt: max(float(s["step"]) for s in ckpt["optimizer_state_dict"]["state"].values())  # noqa: E731
     assert step(final) > step(saved)
+    # One run across the resume: the checkpoints and both result files name the same run id.
+    assert final["infos"]["run_id"] == saved["infos"]["run_id"] == resumed["metrics"]["run_id"]
 
 
 def test_samples_count_on_across_a_resume_with_fewer_envs(trained, tmp_path):
@@ -86,6 +88,7 @@ def test_samples_count_on_across_a_resume_with_fewer_envs(trained, tmp_path):
                  str(tmp_path)])
     assert done["metrics"]["samples"] == 2 * 16 * 8 + 1 * 8 * 8
     assert load_checkpoint(latest_checkpoint(run))["infos"]["samples"] == 2 * 16 * 8 + 1 * 8 * 8
+    assert done["metrics"]["run_id"] == first["infos"]["run_id"]  # moved to another folder: still the same run
 
 
 def test_resume_with_other_env_settings_is_refused(trained, tmp_path):

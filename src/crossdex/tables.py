@@ -1,11 +1,12 @@
 """Paper-shaped tables from the result JSONs (``make tables``): ``docs/results/*.json`` -> ``docs/results.md``.
 
-Tables: main results (state teachers per method and object, vision students), finetuning on an unseen hand, and
-the retargeting-objective, eigengrasp-count and randomization ablations; then the result kinds not tabulated.
-A row pools the results of one setup (method + ablation knobs, :mod:`crossdex.rl.baselines`) and one training
-recipe (the run's non-paper training aids, :func:`training_aids`; "paper" for none): within a run (one checkpoint
-folder) the newest value per hand, then the mean over runs (seeds) and, where a row spans several objects, over
-objects. Each row names its protocol; "not run" marks a missing result. Paper numbers: ``cfg/paper_results.yaml``.
+Tables: main results (state teachers per method and object, vision students), finetuning on an unseen hand, and the
+retargeting-objective, eigengrasp-count and randomization ablations; then the result kinds not tabulated. A row
+pools the results of one setup (method + ablation knobs, :mod:`crossdex.rl.baselines`) and one training recipe (the
+run's non-paper training aids, :func:`training_aids`; "paper" for none): within a run (one ``run_id``, else one
+checkpoint folder) the newest value per hand, then the mean over runs (seeds) and, where a row spans several
+objects, over objects. Each row names its protocol; "not run" marks a missing result. Paper numbers:
+``cfg/paper_results.yaml``.
 """
 
 from __future__ import annotations
@@ -73,7 +74,11 @@ class Result:
 
     @property
     def run(self) -> str:
-        """The run a result belongs to: its checkpoint's folder (else the file itself)."""
+        """The run a result belongs to: the ``run_id`` its checkpoint carries (the same across resumes and machines),
+        else its checkpoint's folder, else the file itself."""
+        run_id = self.metrics.get("run_id")
+        if isinstance(run_id, str) and run_id:
+            return run_id
         ckpt = self.metrics.get("checkpoint") or self.config.get("ckpt")
         return str(Path(ckpt).parent) if ckpt else str(self.path)
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import re
+import secrets
+import time
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +18,19 @@ POLICY_KEYS = ("actor_state_dict", "student_state_dict")  # a teacher (rsl-rl PP
 
 class CheckpointError(CrossDexError):
     """A checkpoint is missing, corrupt or of the wrong kind."""
+
+
+def new_run_id() -> str:
+    """A name for one training run that its checkpoints keep across resumes and moves between machines
+    (``infos.run_id``), so that results of one run are pooled as one (:mod:`crossdex.tables`): UTC start time and
+    six random hex digits."""
+    return f"{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{secrets.token_hex(3)}"
+
+
+def checkpoint_run_id(ckpt: dict) -> str | None:
+    """The ``run_id`` a loaded checkpoint carries (None for checkpoints written before run ids)."""
+    run_id = (ckpt.get("infos") or {}).get("run_id")
+    return run_id if isinstance(run_id, str) and run_id else None
 
 
 def atomic_save(obj: Any, path: str | os.PathLike) -> Path:

@@ -19,7 +19,7 @@ from crossdex.config import from_dict, read_yaml
 from crossdex.envs import GraspEnv
 from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
-from crossdex.rl.checkpoint import atomic_save, load_checkpoint
+from crossdex.rl.checkpoint import atomic_save, checkpoint_run_id, load_checkpoint, new_run_id
 from crossdex.rl.experts import ExpertSet
 from crossdex.rl.env_settings import env_infos
 from crossdex.rl.runner import would_exceed
@@ -56,6 +56,7 @@ class DaggerTrainer:
                                      cfg.student).to(self.device)
         self.optimizer = torch.optim.Adam(self.student.parameters(), lr=cfg.learning_rate)
         self.iteration = 0  # the next iteration to run
+        self.run_id = new_run_id()  # kept by the checkpoints; a resume takes the checkpoint's
         self.log_dir = log_dir
         self.writer = SummaryWriter(str(log_dir)) if log_dir is not None else None
         self.gen = torch.Generator(device=env.device).manual_seed(env.cfg.seed + 1)
@@ -66,7 +67,7 @@ class DaggerTrainer:
                             "optimizer_state_dict": self.optimizer.state_dict(), "iter": self.iteration - 1,
                             "infos": {"env": env_infos(self.env), "student": self.student.spec(),
                                       "experts": {o: str(p) for o, p in self.experts.paths.items()},
-                                      "dagger": asdict(self.cfg)}}, path)
+                                      "dagger": asdict(self.cfg), "run_id": self.run_id}}, path)
 
     def load(self, path: Path) -> None:
         ckpt = load_checkpoint(path, map_location=str(self.device))
@@ -75,6 +76,7 @@ class DaggerTrainer:
         self.student.load_state_dict(ckpt["student_state_dict"])
         self.optimizer.load_state_dict(ckpt["optimizer_state_dict"])
         self.iteration = int(ckpt["iter"]) + 1
+        self.run_id = checkpoint_run_id(ckpt) or self.run_id
 
     # ------------------------------------------------------------------------------------------ training
     def _mix(self) -> float:

@@ -24,7 +24,7 @@ from crossdex.errors import CrossDexError, run_command
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
-from crossdex.rl.checkpoint import load_checkpoint
+from crossdex.rl.checkpoint import checkpoint_run_id, load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> dict:
                for h in hands if h not in skipped}
     common = {"iterations": int(ckpt["iter"]) + 1, "episodes_per_hand": args.episodes, "success": success,
               "criterion_steps": 30, "success_rule": args.success_rule, "train_hands": saved["hands"],
-              "not_evaluated": skipped, "checkpoint": str(args.ckpt)}
+              "not_evaluated": skipped, "checkpoint": str(args.ckpt), "run_id": checkpoint_run_id(ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
               "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys,
               **(ckpt.get("infos") or {}).get("overrides", {})}  # the training recipe, where the checkpoint has it

@@ -262,7 +262,8 @@ def main(argv: list[str] | None = None) -> dict:
                "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes, "success": success,
                "criterion_steps": 30, "kl_coef": p.kl_coef,
                "kl_to_pretrained": {"before": kl_before, "after": kl_after} if p.from_pretrained else None,
-               "pretrained_hands": p.pretrained_hands, "checkpoint": str(latest_checkpoint(p.run_dir))}
+               "pretrained_hands": p.pretrained_hands, "checkpoint": str(latest_checkpoint(p.run_dir)),
+               "run_id": runner.run_id}
     config = {"hand": args.hand, "objects": p.objects, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "device": args.device, "method": p.method, "from": infos["from"], "kl_coef": p.kl_coef,
               "load_critic": fcfg.load_critic and p.from_pretrained, "resumed": args.resume, **p.settings,

@@ -13,7 +13,7 @@ from rsl_rl.utils import LogWriter
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.errors import ConfigError
 from crossdex.rl import distributed
-from crossdex.rl.checkpoint import atomic_save, load_checkpoint, prune_checkpoints
+from crossdex.rl.checkpoint import atomic_save, checkpoint_run_id, load_checkpoint, new_run_id, prune_checkpoints
 from crossdex.rl.env_settings import env_infos
 
 
@@ -45,6 +45,7 @@ class CrossDexRunner(OnPolicyRunner):
         # The run's --env/--scene/--ppo overrides (train_teacher sets them), saved as infos.overrides so that an
         # evaluation of the checkpoint can name the training recipe (crossdex.tables).
         self.run_overrides: dict = {}
+        self.run_id = new_run_id()  # kept by the checkpoints; a resume takes the checkpoint's
         if arm_init_std is not None:
             self.set_arm_init_std(float(arm_init_std))
 
@@ -80,7 +81,7 @@ class CrossDexRunner(OnPolicyRunner):
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = {"env": env_infos(self.env), "samples": self.samples_done(self.current_learning_iteration + 1),
-                          "overrides": self.run_overrides, **(infos or {})}
+                          "overrides": self.run_overrides, "run_id": self.run_id, **(infos or {})}
         atomic_save(saved, path)
         self.saved_paths.append(str(path))
         self.logger.save_model(path, self.current_learning_iteration)
@@ -115,6 +116,7 @@ class CrossDexRunner(OnPolicyRunner):
             self._iterations_base = self.current_learning_iteration
             # checkpoints written before samples were recorded: assume they ran with this run's envs
             self._samples_base = int(infos.get("samples", self._iterations_base * self.samples_per_iteration))
+            self.run_id = checkpoint_run_id(loaded) or self.run_id
         return loaded.get("infos")
 
     def samples_done(self, completed_iterations: int) -> int:

@@ -158,7 +158,8 @@ def main(argv: list[str] | None = None) -> dict:
                "success": _mean_over_objects(student), "success_per_object": student,
                "teacher_success": _mean_over_objects(teachers) if teachers else {},
                "teacher_success_per_object": teachers, "criterion_steps": 30, "train_hands": hands,
-               "not_evaluated": skipped, "checkpoint": str(newest_checkpoint(run_dir, "student"))}
+               "not_evaluated": skipped, "checkpoint": str(newest_checkpoint(run_dir, "student")),
+               "run_id": trainer.run_id}
     config = {"objects": objects, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "device": args.device, "experts": {o: str(p) for o, p in checkpoints.items()}, **settings[0],
               "scene": settings[1],

@@ -252,7 +252,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
                "episodes_per_hand": args.eval_episodes, "success": success, "criterion_steps": 30,
                "success_rule": args.eval_rules[0], "fall": first["fall"], "by_success_rule": by_rule,
                "train_hands": hands, "not_evaluated": skipped, "checkpoint": str(latest_checkpoint(run_dir)),
-               "artifacts": artifacts}
+               "run_id": runner.run_id, "artifacts": artifacts}
     if info.is_distributed:
         metrics["rank_weight_max_diff"] = weight_diff
     config = {"object": args.object, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
