@@ -125,7 +125,7 @@ def test_start_state_stages_choose_the_resets_of_a_mixed_bank(captured, monkeypa
     monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
     for stage, closed in (("grasp", True), ("pregrasp", False)):
         env = box_env(8, start_state_fraction=1.0, start_state_stages=[stage])
-        for [bank] in env.start_states:  # one object: one bank per hand
+        for bank in (banks.states for banks in env.start_states):
             assert len(bank) >= 1 and bool((bank.stage == STAGE_NAMES.index(stage)).all())
             assert bool(((bank.actions[:, 6] > 0.9) == closed).all())  # grasp states closed, pregrasp ones open
     with pytest.raises(AssetError, match=r"hold no state of stages \['reach'\] \(they hold \['grasp', 'pregrasp'\]\)"):
@@ -245,6 +245,23 @@ def test_finetune_trains_and_is_scored_from_grasps(captured, monkeypatch, tmp_pa
     assert out["result_path"].name.startswith(f"grasp_start_eval-finetune-{HANDS[1]}-crossdex-box-")
     assert record["config"]["start_state_fraction"] == 1.0 and record["config"]["start_state_stages"] == ["grasp"]
     assert record["config"]["from_start_states"] is True and list(record["metrics"]["success"]) == [HANDS[1]]
+
+
+def test_object_banks_draw_every_row_of_each_objects_own_bank_only():
+    from crossdex.envs.start_states import ObjectBanks, StartStates
+
+    def bank(n: int, mark: float) -> StartStates:
+        return StartStates(qpos=torch.full((n, 1), mark), qvel=torch.zeros(n, 1), targets=torch.zeros(n, 1),
+                           actions=torch.zeros(n, 1), mount_offset=torch.zeros(n, 3), object_xy0=torch.zeros(n, 2),
+                           stage=torch.zeros(n, dtype=torch.int64))
+
+    banks = ObjectBanks.concat([bank(3, 0.0), bank(1, 1.0), bank(5, 2.0)])
+    assert banks.offset.tolist() == [0, 3, 4] and banks.size.tolist() == [3, 1, 5]
+    objects = torch.tensor([0, 1, 2] * 400)
+    rows = banks.sample(objects, torch.Generator().manual_seed(0))
+    torch.testing.assert_close(banks.states.qpos[rows, 0], objects.float())  # each world drew from its own bank
+    assert {j: sorted(set(rows[objects == j].tolist())) for j in range(3)} == \
+        {0: [0, 1, 2], 1: [3], 2: [4, 5, 6, 7, 8]}
 
 
 def test_each_world_starts_from_the_bank_of_the_object_it_holds(tmp_path, monkeypatch):

@@ -42,7 +42,7 @@ from crossdex.envs.config import GraspEnvCfg
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
 from crossdex.envs.rewards import fall_term, lifted, near_object, reward_terms
-from crossdex.envs.start_states import StartStates, load_start_states
+from crossdex.envs.start_states import ObjectBanks, load_start_states
 from crossdex.errors import ConfigError
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
@@ -121,13 +121,15 @@ class GraspEnv(VecEnv):
         self.common_step = 0
         self.buffers = BufferMonitor(self.groups)
         # Share of resets that start from a captured grasp (cfg.start_state_fraction; evaluations set it to 0).
-        # start_states[i][j]: the bank of group i's hand on cfg.objects[j] (a world starts from its own object's).
+        # start_states[i]: the banks of group i's hand on every one of cfg.objects (a world starts from its own
+        # object's).
         self.start_state_fraction = cfg.start_state_fraction
-        self.start_states: list[list[StartStates]] | None = None
+        self.start_states: list[ObjectBanks] | None = None
         if cfg.start_state_fraction > 0:
-            self.start_states = [[load_start_states(obj, g.hand.name, g.mjm.nq, g.mjm.nv, g.ctrl.shape[1],
-                                                    self.num_actions, cfg.start_state_stages).to(dev)
-                                  for obj in cfg.objects] for g in self.groups]
+            self.start_states = [ObjectBanks.concat([load_start_states(obj, g.hand.name, g.mjm.nq, g.mjm.nv,
+                                                                       g.ctrl.shape[1], self.num_actions,
+                                                                       cfg.start_state_stages).to(dev)
+                                                     for obj in cfg.objects]) for g in self.groups]
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
 
@@ -412,22 +414,17 @@ class GraspEnv(VecEnv):
         captured grasps of each world's own object (state, smoothed targets, mount offset, object start); returns
         their global env ids and last actions, which :meth:`reset` writes after clearing the others."""
         chosen = local[torch.rand(len(local), device=self.device, generator=self.gen) < self.start_state_fraction]
-        held = g.world_object[chosen]
-        ids, actions = [], []
-        for j, bank in enumerate(self.start_states[i]):
-            worlds = chosen[held == j]
-            pick = torch.randint(0, len(bank), (len(worlds),), device=self.device, generator=self.gen)
-            g.qpos[worlds] = bank.qpos[pick]
-            g.qvel[worlds] = bank.qvel[pick]
-            self.targets[i][worlds] = bank.targets[pick]
-            g.ctrl[worlds] = bank.targets[pick]
-            g.body_pos[worlds, g.mount_body] = g.mount_nominal + bank.mount_offset[pick]
-            envs = worlds + self.slices[i].start
-            self.mount_offset[envs] = bank.mount_offset[pick]
-            self.object_xy0[envs] = bank.object_xy0[pick]
-            ids.append(envs)
-            actions.append(bank.actions[pick])
-        return torch.cat(ids), torch.cat(actions)
+        banks = self.start_states[i]
+        bank, pick = banks.states, banks.sample(g.world_object[chosen], self.gen)
+        g.qpos[chosen] = bank.qpos[pick]
+        g.qvel[chosen] = bank.qvel[pick]
+        self.targets[i][chosen] = bank.targets[pick]
+        g.ctrl[chosen] = bank.targets[pick]
+        g.body_pos[chosen, g.mount_body] = g.mount_nominal + bank.mount_offset[pick]
+        ids = chosen + self.slices[i].start
+        self.mount_offset[ids] = bank.mount_offset[pick]
+        self.object_xy0[ids] = bank.object_xy0[pick]
+        return ids, bank.actions[pick]
 
     @contextmanager
     def rest_pose_starts(self) -> Iterator["GraspEnv"]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -47,6 +48,29 @@ class StartStates:
 
     def to(self, device: torch.device | str) -> "StartStates":
         return StartStates(**{f.name: getattr(self, f.name).to(device) for f in fields(self)})
+
+
+@dataclass(frozen=True)
+class ObjectBanks:
+    """One hand's banks over several objects in one: rows ``offset[j]`` to ``offset[j] + size[j]`` of ``states``
+    are object ``j``'s, so a batch of worlds draws from its own objects' banks in one call (:meth:`sample`)."""
+
+    states: StartStates
+    offset: torch.Tensor  # (num_objects,) int64
+    size: torch.Tensor  # (num_objects,) int64
+
+    @classmethod
+    def concat(cls, banks: Sequence[StartStates]) -> "ObjectBanks":
+        """``banks[j]`` is object ``j``'s (all on one device)."""
+        states = StartStates(**{f.name: torch.cat([getattr(b, f.name) for b in banks]) for f in fields(StartStates)})
+        size = torch.tensor([len(b) for b in banks], device=states.qpos.device)
+        return cls(states, torch.cumsum(size, 0) - size, size)
+
+    def sample(self, objects: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        """Rows of ``states``: for each entry of ``objects`` (object indices) a uniformly random one of its bank."""
+        size = self.size[objects]
+        u = torch.rand(len(objects), device=size.device, generator=gen)
+        return self.offset[objects] + torch.minimum((u * size).long(), size - 1)
 
 
 def start_states_path(obj: str, hand: str) -> Path:
