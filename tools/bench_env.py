@@ -12,6 +12,7 @@ MuJoCo Warp compiles its kernels once for the whole comparison.
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from pathlib import Path
 
@@ -48,8 +49,10 @@ def sync(env: GraspEnv) -> None:
 
 
 def variant_tag(overrides: dict) -> str:
-    """A file-name tag for scene overrides: ``substeps2-stream_per_modelTrue`` ('' for none)."""
-    return "-".join(f"{k}{v}" for k, v in overrides.items()).replace(" ", "").replace("[", "").replace("]", "")
+    """A file-name tag for scene overrides: ``substeps2-stream_per_modelTrue``, ``contact_solref0.02_1.0`` ('' for
+    none); letters, digits and ``._-`` only, so the device tool brings the file back."""
+    tag = "-".join(f"{k}{v}" for k, v in overrides.items()).replace(" ", "").replace("[", "").replace("]", "")
+    return re.sub(r"[^A-Za-z0-9._-]", "_", tag)
 
 
 def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: dict) -> dict:

@@ -1,0 +1,105 @@
+"""Count the torch operations and the host syncs of one env step, outside the physics.
+
+On the GPU every torch operation is a kernel launch from Python, and a host sync (``.item()``, ``if t.any()``,
+``nonzero``, boolean-mask indexing) makes the CPU wait until the GPU queue has drained, so the launches of the ops
+after it no longer overlap with the GPU's work. Both counts are the same on every device, so they can be measured
+here on the CPU: the ops of ``GraspEnv.step`` (the physics is Warp, not torch, and is not counted) and each sync
+with the line of crossdex code that caused it. Episodes are ``--episode-length`` steps and start staggered, so
+resets happen in most steps, as they do at 8192 envs (some 27 per step with 300-step episodes). A ``step_ops`` JSON
+goes to docs/results/.
+
+    python tools/count_step_ops.py --envs 16 --steps 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import traceback
+from collections import Counter
+from pathlib import Path
+
+import torch
+from torch.utils._python_dispatch import TorchDispatchMode
+
+from crossdex.config import parse_overrides
+from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.errors import run_command
+from crossdex.results import write_result
+
+# aten ops whose CUDA kernels return a result the host must wait for (a scalar or a data-dependent shape)
+SYNC_OPS = {"_local_scalar_dense", "is_nonzero", "item", "nonzero", "masked_select", "unique", "_unique2", "repeat_interleave"}
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+def _is_sync(func, args) -> bool:
+    name = func._schema.name.split("::")[-1]
+    if name in SYNC_OPS:
+        return True
+    if name in ("index", "index_put", "index_put_") and len(args) > 1:  # a boolean mask as an index
+        return any(isinstance(i, torch.Tensor) and i.dtype == torch.bool for i in (args[1] or ()))
+    return False
+
+
+def _site() -> str:
+    """The innermost frame of crossdex code on the stack (file:line)."""
+    for frame in reversed(traceback.extract_stack()[:-3]):
+        if frame.filename.startswith(SRC):
+            return f"{Path(frame.filename).relative_to(SRC)}:{frame.lineno}"
+    return "?"
+
+
+class OpCounter(TorchDispatchMode):
+    def __init__(self):
+        super().__init__()
+        self.ops, self.sync_sites = Counter(), Counter()
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        self.ops[func._schema.name.split("::")[-1]] += 1
+        if _is_sync(func, args):
+            self.sync_sites[_site()] += 1
+        return func(*args, **(kwargs or {}))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--envs", type=int, default=16)
+    p.add_argument("--hands", default="shadow,allegro,svh,ability")
+    p.add_argument("--object", default="025_mug")
+    p.add_argument("--steps", type=int, default=20, help="counted steps (after 5 uncounted ones)")
+    p.add_argument("--episode-length", type=int, default=16, help="short, so that resets are counted too")
+    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE", help="env config overrides")
+    p.add_argument("--results-dir", default="docs/results")
+    args = p.parse_args()
+    t0 = time.perf_counter()
+    cfg = load_env_cfg(num_envs=args.envs, hands=args.hands.split(","), objects=[args.object], device="cpu",
+                       episode_length=args.episode_length, **parse_overrides(args.env, "--env"))
+    env = GraspEnv(cfg)
+    gen = torch.Generator().manual_seed(0)
+    env.episode_length_buf.copy_(torch.randint(0, args.episode_length, (args.envs,), generator=gen))
+    actions = torch.rand(5 + args.steps, args.envs, env.num_actions, generator=gen) * 2 - 1
+    resets = 0
+    with torch.inference_mode():
+        for t in range(5):
+            env.step(actions[t])
+        counter = OpCounter()
+        for t in range(5, 5 + args.steps):
+            with counter:
+                done = env.step(actions[t])[2]
+            resets += int(done.sum())
+    n = args.steps
+    metrics = {"envs": args.envs, "hands": [h.name for h in env.hands], "object": args.object, "steps": n,
+               "resets_per_step": round(resets / n, 2),
+               "torch_ops_per_step": round(sum(counter.ops.values()) / n, 1),
+               "host_syncs_per_step": round(sum(counter.sync_sites.values()) / n, 2),
+               "sync_sites": {k: round(v / n, 2) for k, v in counter.sync_sites.most_common()},
+               "top_ops": {k: round(v / n, 1) for k, v in counter.ops.most_common(15)}}
+    for k, v in metrics.items():
+        print(f"{k}: {v}")
+    path = write_result("step_ops", f"{args.envs}envs", metrics, {"env": vars(args)}, device="cpu",
+                        wall_s=time.perf_counter() - t0, out_dir=Path(args.results_dir))
+    print(f"result: {path}")
+
+
+if __name__ == "__main__":
+    run_command(main)
