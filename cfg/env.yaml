@@ -26,6 +26,9 @@ student_obs: false                       # also compute the `student` group (obj
 num_points: 512                          # point cloud size for the student, from the cached 4096
 resample_points_every: 32                # steps between point resampling
 obs_clip: 5.0
+log_every: 8                             # steps between the per-hand episode statistics in the step info
+                                         # (Success/<hand>, ...: means over the episodes ended since; one host
+                                         # sync each; rsl-rl: 8 steps per iteration)
 success_steps: 60                        # lifted steps that count as success (30 in evaluation)
 success_rule: consecutive                # consecutive: success_steps lifted steps in a row (the paper's text);
                                          # cumulative: they add up over the episode (official code, training);

@@ -206,7 +206,7 @@ def test_forced_lift_freezes_the_targets_and_scores_the_hand_at_the_end_of_the_h
 
 
 def test_falling_object_terminates():
-    env = make_env()
+    env = make_env(log_every=1)  # the episode statistics of every step
     for g in env.groups:
         g.qpos[0, g.obj_qadr + 2] = 0.05  # below the table top: off the table
         g.sim.kinematics()

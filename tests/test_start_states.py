@@ -323,6 +323,10 @@ def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
     from crossdex.envs.actions import scale_to_limits
 
     env = box_env(len(HANDS))
+    for g in env.groups:  # elbow bent, palm above the table: the rises are inside the workspace (near the rest pose
+        # the arm is almost straight and a rise with the palm's orientation kept can be out of reach)
+        g.qpos[:, g.arm_qadr] = torch.tensor([0.0, 0.2, 0.4, 0.0, 0.2, 0.0])
+        g.sim.kinematics()
     rise = torch.tensor([0.10, 0.05])
     arm = approach_report.lift_targets(env, rise)
     for i, g in enumerate(env.groups):
@@ -332,8 +336,8 @@ def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
         before = d.site_xpos[g.palm_site].copy()
         d.qpos[g.arm_qadr.numpy()] = scale_to_limits(arm[env.slices[i].start], g.arm_lo, g.arm_hi).numpy()
         mujoco.mj_kinematics(g.mjm, d)
-        # damped IK: within 1 cm
-        np.testing.assert_allclose(d.site_xpos[g.palm_site] - before, [0.0, 0.0, float(rise[i])], atol=0.01)
+        # damped IK without a pull to the zero pose: within 2 mm
+        np.testing.assert_allclose(d.site_xpos[g.palm_site] - before, [0.0, 0.0, float(rise[i])], atol=0.002)
 
 
 def test_scripted_finish_that_does_not_fit_the_rollout_is_refused(capsys):

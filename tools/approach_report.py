@@ -81,7 +81,8 @@ def lift_targets(env: GraspEnv, rise: torch.Tensor) -> torch.Tensor:
             mujoco.mj_kinematics(m, d)
             target = d.site_xpos[g.palm_site] + [0.0, 0.0, float(rise[start + j])]
             facing = d.site_xmat[g.palm_site].reshape(3, 3) @ normal
-            reach(m, d, g.info.palm_site, target, axis=normal, axis_target=facing)
+            # no pull towards the zero pose: it would leave a residual of up to a centimetre here
+            reach(m, d, g.info.palm_site, target, axis=normal, axis_target=facing, rest_weight=0.0)
             out[start + j] = torch.tensor(d.qpos[arm_qadr], dtype=torch.float32)
         out[env.slices[i]] = unscale_from_limits(out[env.slices[i]], g.arm_lo.cpu(), g.arm_hi.cpu())
     return out.clamp(-1, 1).to(env.device)

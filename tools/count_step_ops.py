@@ -4,7 +4,8 @@ On the GPU every torch operation is a kernel launch from Python, and a host sync
 ``nonzero``, boolean-mask indexing) makes the CPU wait until the GPU queue has drained, so the launches of the ops
 after it no longer overlap with the GPU's work. Both counts are the same on every device, so they can be measured
 here on the CPU: the ops of ``GraspEnv.step`` (the physics is Warp, not torch, and is not counted) and each sync
-with the line of crossdex code that caused it. Episodes are ``--episode-length`` steps and start staggered, so
+with the line of crossdex code that caused it; ``kernel_ops`` leaves out the views (select, slice, expand, ...),
+which launch nothing, and ``ops_by_function`` counts those per crossdex function. Episodes are ``--episode-length`` steps and start staggered, so
 resets happen in most steps, as they do at 8192 envs (some 27 per step with 300-step episodes). A ``step_ops`` JSON
 goes to docs/results/.
 
@@ -28,7 +29,8 @@ from crossdex.errors import run_command
 from crossdex.results import write_result
 
 # aten ops whose CUDA kernels return a result the host must wait for (a scalar or a data-dependent shape)
-SYNC_OPS = {"_local_scalar_dense", "is_nonzero", "item", "nonzero", "masked_select", "unique", "_unique2", "repeat_interleave"}
+SYNC_OPS = {"_local_scalar_dense", "is_nonzero", "item", "nonzero", "masked_select", "unique", "_unique2",
+            "repeat_interleave"}
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
 
@@ -41,21 +43,43 @@ def _is_sync(func, args) -> bool:
     return False
 
 
-def _site() -> str:
-    """The innermost frame of crossdex code on the stack (file:line)."""
-    for frame in reversed(traceback.extract_stack()[:-3]):
+def _site(function: bool = False) -> str:
+    """The innermost frame of crossdex code on the stack (file:line, or file:function)."""
+    for frame in reversed(traceback.extract_stack()[:-2]):
         if frame.filename.startswith(SRC):
-            return f"{Path(frame.filename).relative_to(SRC)}:{frame.lineno}"
+            return f"{Path(frame.filename).relative_to(SRC)}:{frame.name if function else frame.lineno}"
     return "?"
 
 
 class OpCounter(TorchDispatchMode):
+    """Counts aten ops and host syncs; ``Tensor.tolist`` (which reads the data without an aten op on the CPU) is
+    counted as a sync too."""
+
     def __init__(self):
         super().__init__()
-        self.ops, self.sync_sites = Counter(), Counter()
+        self.ops, self.sync_sites, self.op_functions = Counter(), Counter(), Counter()
+        self.kernel_ops = 0
+        self._tolist = torch.Tensor.tolist
+
+    def __enter__(self):
+        counter, tolist = self, self._tolist
+
+        def counted_tolist(t: torch.Tensor):
+            counter.sync_sites[_site()] += 1
+            return tolist(t)
+
+        torch.Tensor.tolist = counted_tolist
+        return super().__enter__()
+
+    def __exit__(self, *exc):
+        torch.Tensor.tolist = self._tolist
+        return super().__exit__(*exc)
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
         self.ops[func._schema.name.split("::")[-1]] += 1
+        if not func.is_view:  # views (select, slice, expand, ...) launch no kernel
+            self.kernel_ops += 1
+            self.op_functions[_site(function=True)] += 1
         if _is_sync(func, args):
             self.sync_sites[_site()] += 1
         return func(*args, **(kwargs or {}))
@@ -91,9 +115,11 @@ def main() -> None:
     metrics = {"envs": args.envs, "hands": [h.name for h in env.hands], "object": args.object, "steps": n,
                "resets_per_step": round(resets / n, 2),
                "torch_ops_per_step": round(sum(counter.ops.values()) / n, 1),
+               "kernel_ops_per_step": round(counter.kernel_ops / n, 1),
                "host_syncs_per_step": round(sum(counter.sync_sites.values()) / n, 2),
                "sync_sites": {k: round(v / n, 2) for k, v in counter.sync_sites.most_common()},
-               "top_ops": {k: round(v / n, 1) for k, v in counter.ops.most_common(15)}}
+               "top_ops": {k: round(v / n, 1) for k, v in counter.ops.most_common(15)},
+               "ops_by_function": {k: round(v / n, 1) for k, v in counter.op_functions.most_common(20)}}
     for k, v in metrics.items():
         print(f"{k}: {v}")
     path = write_result("step_ops", f"{args.envs}envs", metrics, {"env": vars(args)}, device="cpu",

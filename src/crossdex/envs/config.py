@@ -46,6 +46,7 @@ class GraspEnvCfg:
     student_obs: bool = False
     num_points: int = 512
     resample_points_every: int = 32
+    log_every: int = 8
     obs_clip: float = 5.0
     success_steps: int = 60
     success_rule: str = "consecutive"
@@ -79,6 +80,8 @@ class GraspEnvCfg:
             raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0 (rad)")
         if not self.arm_ik_damping >= 0.0:
             raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be >= 0")
+        if self.log_every < 1:
+            raise ConfigError(f"log_every {self.log_every} must be >= 1 (steps between episode statistics)")
         if not 0.0 < self.action_moving_average <= 1.0:
             raise ConfigError(f"action_moving_average {self.action_moving_average} must be in (0, 1]")
         for name in ("friction_range", "mass_range"):

@@ -15,6 +15,10 @@ Step order (``step``):
 5. finished envs are reset (state written, kinematics recomputed), then observations are built: the returned
    observations of a finished env are its first of the next episode.
 
+A step makes no host sync apart from the episode statistics every ``log_every`` steps (:class:`EpisodeStats`):
+resets are computed for every world and written where an env is done (``torch.where``), so on the GPU the CPU
+keeps queueing kernels ahead of the device (``tools/count_step_ops.py`` counts ops and syncs).
+
 Observation groups: ``policy`` (teacher) = arm joints scaled to [-1, 1] (6) + palm and thumb/index/middle/ring
 tips in the arm base frame (15) + object position and quaternion in the arm base frame (7) + last action;
 ``student`` = the same with the object pose replaced by the object point cloud (flattened ``num_points x 3``).
@@ -39,6 +43,7 @@ from crossdex.envs.actions import EigengraspActions, load_retargeter, scale_to_l
 from crossdex.envs.arm_control import joint_step, palm_jacobian, twist_scales
 from crossdex.envs.buffer_monitor import BufferMonitor
 from crossdex.envs.config import GraspEnvCfg
+from crossdex.envs.episode_stats import EpisodeStats
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
 from crossdex.envs.rewards import fall_term, lifted, near_object, reward_terms
@@ -118,6 +123,17 @@ class GraspEnv(VecEnv):
         self.episode_sums = {k: torch.zeros(n, device=dev) for k in ("r_dis", "r_height", "r_xy", "r_success",
                                                                       "r_fall")}
         self.point_ids = torch.zeros(n, cfg.num_points, dtype=torch.long, device=dev)
+        self.episode_stats = EpisodeStats([h.name for h in self.hands], self.hand_index, list(self.episode_sums),
+                                          cfg.log_every)
+        # each group's fresh start before its noise: qpos (qpos0, the hand at rest, the object upright at its
+        # nominal start) and the hand's targets
+        self._start_qpos, self._start_hand_targets = [], []
+        for i, g in enumerate(self.groups):
+            q = torch.tensor(g.mjm.qpos0, dtype=torch.float32, device=dev)
+            q[g.hand_qadr] = self._reset_hand_q[i]
+            q[g.obj_qadr:g.obj_qadr + 7] = torch.cat([self._object_start, torch.tensor([1.0, 0, 0, 0], device=dev)])
+            self._start_qpos.append(q.expand(g.num_envs, -1).contiguous())
+            self._start_hand_targets.append(self._reset_hand_q[i][g.driven_idx].expand(g.num_envs, -1).contiguous())
         self.common_step = 0
         self.buffers = BufferMonitor(self.groups)
         # Share of resets that start from a captured grasp (cfg.start_state_fraction; evaluations set it to 0).
@@ -296,12 +312,13 @@ class GraspEnv(VecEnv):
             for k, v in terms.items():
                 self.episode_sums[k].add_(torch.nan_to_num(v))
             fell = fell & ~exploded
+            self.episode_stats.add(done, success, fell, self.episode_length_buf, self.episode_sums)
+            log = {f"Reward/{k}": v.mean() for k, v in terms.items()}
+            log["Env/exploded"] = exploded.float().sum()
             extras = {"time_outs": time_out & ~terminated,
-                      "log": {**self._log(done, success, fell, terms, exploded), **buffer_log}}
+                      "log": {**log, **self.episode_stats.take(self.common_step), **buffer_log}}
             extras["success"], extras["fell"] = success, fell
-            done_ids = done.nonzero(as_tuple=False).squeeze(-1)
-            if len(done_ids):
-                self.reset(done_ids)
+            self._reset_where(done)
             self._obs = self._observations()
         return self._obs, reward, done, extras
 
@@ -314,117 +331,87 @@ class GraspEnv(VecEnv):
             return self.lift_count >= self.success_steps, torch.zeros_like(lift)
         self.lift_count.add_(self.holding.long())  # frozen steps done
         start = lift & ~self.holding
-        if start.any():  # the official test: freeze the arm where it is and the hand where it is driven
-            for i, g in enumerate(self.groups):
-                local = start[self.slices[i]]
-                arm_now = g.qpos[:, g.arm_qadr]
-                frozen = torch.cat([arm_now, self.targets[i][:, NUM_ARM:]], dim=-1)
-                self.frozen_targets[i].copy_(torch.where(local[:, None], frozen, self.frozen_targets[i]))
-            self.holding.logical_or_(start)
+        for i, g in enumerate(self.groups):  # the official test: freeze the arm where it is, the hand where driven
+            local = start[self.slices[i]]
+            arm_now = g.qpos[:, g.arm_qadr]
+            frozen = torch.cat([arm_now, self.targets[i][:, NUM_ARM:]], dim=-1)
+            self.frozen_targets[i].copy_(torch.where(local[:, None], frozen, self.frozen_targets[i]))
+        self.holding.logical_or_(start)
         over = self.holding & (self.lift_count >= self.success_steps)
         return over & near, over & ~near
 
     def _exploded(self) -> torch.Tensor:
-        bad = []
+        ok = []  # a NaN velocity fails the <= test too
         for g in self.groups:
-            finite = torch.isfinite(g.qpos).all(-1) & torch.isfinite(g.qvel).all(-1)
-            fast = (g.qvel.abs() > self.cfg.max_joint_velocity).any(-1)
-            bad.append(~finite | fast)
-        return torch.cat(bad)
-
-    def _log(self, done, success, fell, terms, exploded) -> dict[str, float | torch.Tensor]:
-        log: dict[str, float | torch.Tensor] = {f"Reward/{k}": v.mean() for k, v in terms.items()}
-        log["Env/exploded"] = exploded.float().sum()
-        for i, h in enumerate(self.hands):
-            d = done[self.slices[i]]
-            if d.any():
-                log[f"Success/{h.name}"] = success[self.slices[i]][d].float().mean()
-                log[f"Fall/{h.name}"] = fell[self.slices[i]][d].float().mean()
-                log[f"Episode_length/{h.name}"] = self.episode_length_buf[self.slices[i]][d].float().mean()
-        if done.any():
-            for k, v in self.episode_sums.items():
-                log[f"Episode_Reward/{k}"] = v[done].mean()
-        return log
+            ok.append((g.qvel.abs() <= self.cfg.max_joint_velocity).all(-1) & torch.isfinite(g.qpos).all(-1))
+        return ~torch.cat(ok)
 
     # ----------------------------------------------------------------------------------------- reset
     def reset(self, env_ids: torch.Tensor) -> None:
         """Reset the given envs (global indices); other envs are left untouched."""
+        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        self._reset_where(mask.index_fill_(0, env_ids.to(self.device), True))
+
+    def _reset_where(self, mask: torch.Tensor) -> None:
+        """Reset the envs where ``mask`` is true. A fresh start is drawn for every world and written only where the
+        mask is set, so the number of ops does not depend on it and nothing waits for the device."""
         cfg = self.cfg
-        from_grasp: list[tuple[torch.Tensor, torch.Tensor]] = []  # (env ids, their last action) from start states
         for i, g in enumerate(self.groups):
-            sl = self.slices[i]
-            mask = (env_ids >= sl.start) & (env_ids < sl.stop)
-            ids = env_ids[mask]
-            if len(ids) == 0:
-                continue
-            local, n = ids - sl.start, len(ids)
-            qpos = g.qpos[local]
-            qpos[:] = torch.tensor(g.mjm.qpos0, dtype=qpos.dtype, device=self.device)
-            arm = self._reset_arm_q(g, n)
+            sl, n = self.slices[i], g.num_envs
+            m = mask[sl]
+            mc = m[:, None]
+            u = torch.rand(n, NUM_ARM + 3, device=self.device, generator=self.gen)  # arm, object xy, start state
+            qpos = self._start_qpos[i].clone()
+            arm = self._reset_arm_q(g, u[:, :NUM_ARM])
             qpos[:, g.arm_qadr] = arm
-            qpos[:, g.hand_qadr] = self._reset_hand_q[i]
-            xy = (torch.rand(n, 2, device=self.device, generator=self.gen) * 2 - 1) * cfg.reset_object_xy_noise
-            start = self._object_start.expand(n, 3).clone()
-            start[:, :2] += xy
-            qpos[:, g.obj_qadr:g.obj_qadr + 3] = start
-            qpos[:, g.obj_qadr + 3:g.obj_qadr + 7] = torch.tensor([1.0, 0, 0, 0], device=self.device)
-            g.qpos[local] = qpos
-            g.qvel[local] = 0.0
-            g.qacc_warmstart[local] = 0.0
+            xy = qpos[:, g.obj_qadr:g.obj_qadr + 2]
+            xy.add_(u[:, NUM_ARM:NUM_ARM + 2], alpha=2 * cfg.reset_object_xy_noise).sub_(cfg.reset_object_xy_noise)
+            qvel = torch.zeros_like(g.qvel)
             offset = torch.randn(n, 3, device=self.device, generator=self.gen) * cfg.mount_noise_std
-            g.body_pos[local, g.mount_body] = g.mount_nominal + offset
+            targets = torch.cat([arm, self._start_hand_targets[i]], dim=-1)
+            xy0, actions = xy, torch.zeros(n, self.num_actions, device=self.device)
+            if self.start_states is not None and self.start_state_fraction > 0:
+                grasp = m & (u[:, -1] < self.start_state_fraction)
+                bank, pick = self.start_states[i].states, self.start_states[i].sample(g.world_object, self.gen)
+                gc = grasp[:, None]
+                qpos, qvel = torch.where(gc, bank.qpos[pick], qpos), torch.where(gc, bank.qvel[pick], qvel)
+                targets = torch.where(gc, bank.targets[pick], targets)
+                offset, xy0 = torch.where(gc, bank.mount_offset[pick], offset), torch.where(gc, bank.object_xy0[pick], xy0)
+                grasp_actions = bank.actions[pick].clone()
+                if cfg.arm_action != "absolute":  # the bank's arm actions are absolute; a held grasp's step is 0
+                    grasp_actions[:, :NUM_ARM] = 0.0
+                actions = torch.where(gc, grasp_actions, actions)
+            g.qpos.copy_(torch.where(mc, qpos, g.qpos))
+            g.qvel.copy_(torch.where(mc, qvel, g.qvel))
+            g.qacc_warmstart.masked_fill_(mc, 0.0)
+            mount = g.body_pos[:, g.mount_body]
+            mount.copy_(torch.where(mc, g.mount_nominal + offset, mount))
             if cfg.friction_range is not None:
                 lo, hi = cfg.friction_range
                 scale = lo + (hi - lo) * torch.rand(n, 1, device=self.device, generator=self.gen)
-                fr = g.geom_friction[local]
-                fr[:, g.obj_geoms, 0] = g.obj_friction0[:, 0] * scale
-                g.geom_friction[local] = fr
+                fr = g.geom_friction[:, g.obj_geoms, 0]
+                g.geom_friction[:, g.obj_geoms, 0] = torch.where(mc, g.obj_friction0[:, 0] * scale, fr)
             if cfg.mass_range is not None:
-                self.mass_scale[ids] = self._randomize_mass(g, local)
-            targets = torch.cat([arm, self._reset_hand_q[i][g.driven_idx].expand(n, -1)], dim=-1)
-            self.targets[i][local] = targets
-            g.ctrl[local] = targets
-            self.mount_offset[ids] = offset
-            self.object_xy0[ids] = start[:, :2]
-            if self.start_states is not None and self.start_state_fraction > 0:
-                from_grasp.append(self._reset_from_start_states(i, g, local))
-            g.sim.kinematics()
-        self.episode_length_buf[env_ids] = 0
-        self.lift_count[env_ids] = 0
-        self.holding[env_ids] = False
-        self.actions[env_ids] = 0.0
-        for ids, actions in from_grasp:
-            self.actions[ids] = actions
-            if self.cfg.arm_action != "absolute":  # the bank's arm actions are absolute; a held grasp's step is 0
-                self.actions[ids, :NUM_ARM] = 0.0
+                self._randomize_mass(g, m, self.mass_scale[sl])
+            self.targets[i].copy_(torch.where(mc, targets, self.targets[i]))
+            g.ctrl.copy_(torch.where(mc, targets, g.ctrl))
+            self.mount_offset[sl] = torch.where(mc, offset, self.mount_offset[sl])
+            self.object_xy0[sl] = torch.where(mc, xy0, self.object_xy0[sl])
+            self.actions[sl] = torch.where(mc, actions, self.actions[sl])
+            g.sim.kinematics()  # every world: unchanged ones get the poses they already have
+        self.episode_length_buf.masked_fill_(mask, 0)
+        self.lift_count.masked_fill_(mask, 0)
+        self.holding.masked_fill_(mask, False)
         for v in self.episode_sums.values():
-            v[env_ids] = 0.0
+            v.masked_fill_(mask, 0.0)
 
-    def _reset_arm_q(self, g: HandGroup, n: int) -> torch.Tensor:
-        """``n`` arm poses around zero: uniform within +-``reset_arm_noise`` rad (unit ``rad``), or within
-        ``reset_arm_noise`` x [lower, upper] of each joint's limits (unit ``range``: the official code's
-        ``resetDofPosRandomInterval``); clamped to the limits."""
-        u = torch.rand(n, NUM_ARM, device=self.device, generator=self.gen)
+    def _reset_arm_q(self, g: HandGroup, u: torch.Tensor) -> torch.Tensor:
+        """Arm poses around zero from uniform samples ``u`` (n, 6) in [0, 1): uniform within +-``reset_arm_noise``
+        rad (unit ``rad``), or within ``reset_arm_noise`` x [lower, upper] of each joint's limits (unit ``range``: the
+        official code's ``resetDofPosRandomInterval``); clamped to the limits."""
         lo, hi = (g.arm_lo, g.arm_hi) if self.cfg.reset_arm_noise_unit == "range" else (-1.0, 1.0)
         q = self.cfg.reset_arm_noise * (lo + (hi - lo) * u)
         return torch.minimum(torch.maximum(q, g.arm_lo), g.arm_hi)
-
-    def _reset_from_start_states(self, i: int, g: HandGroup, local: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Overwrite a ``start_state_fraction`` share of the just-reset worlds ``local`` of group ``i`` with random
-        captured grasps of each world's own object (state, smoothed targets, mount offset, object start); returns
-        their global env ids and last actions, which :meth:`reset` writes after clearing the others."""
-        chosen = local[torch.rand(len(local), device=self.device, generator=self.gen) < self.start_state_fraction]
-        banks = self.start_states[i]
-        bank, pick = banks.states, banks.sample(g.world_object[chosen], self.gen)
-        g.qpos[chosen] = bank.qpos[pick]
-        g.qvel[chosen] = bank.qvel[pick]
-        self.targets[i][chosen] = bank.targets[pick]
-        g.ctrl[chosen] = bank.targets[pick]
-        g.body_pos[chosen, g.mount_body] = g.mount_nominal + bank.mount_offset[pick]
-        ids = chosen + self.slices[i].start
-        self.mount_offset[ids] = bank.mount_offset[pick]
-        self.object_xy0[ids] = bank.object_xy0[pick]
-        return ids, bank.actions[pick]
 
     @contextmanager
     def rest_pose_starts(self) -> Iterator["GraspEnv"]:
@@ -435,16 +422,18 @@ class GraspEnv(VecEnv):
         finally:
             self.start_state_fraction = saved
 
-    def _randomize_mass(self, g: HandGroup, local: torch.Tensor) -> torch.Tensor:
-        """Scale the object's mass and inertia (same shape, other density) by U(mass_range); returns the factors."""
+    def _randomize_mass(self, g: HandGroup, m: torch.Tensor, mass_scale: torch.Tensor) -> None:
+        """Where ``m``: scale the object's mass and inertia (same shape, other density) by U(mass_range), and write
+        the factors into ``mass_scale`` (the group's rows of :attr:`mass_scale`)."""
         lo, hi = self.cfg.mass_range
-        scale = lo + (hi - lo) * torch.rand(len(local), device=self.device, generator=self.gen)
-        mass = g.obj_mass0[local] * scale
-        g.body_mass[local, g.obj_body] = mass
-        g.body_inertia[local, g.obj_body] = g.obj_inertia0[local] * scale[:, None]
-        g.body_subtreemass[local, g.obj_body] = mass
-        g.body_subtreemass[local, 0] = g.world_subtreemass0[local] + mass - g.obj_mass0[local]
-        return scale
+        scale = lo + (hi - lo) * torch.rand(g.num_envs, device=self.device, generator=self.gen)
+        scale = torch.where(m, scale, mass_scale)
+        mass_scale.copy_(scale)
+        mass = g.obj_mass0 * scale
+        g.body_mass[:, g.obj_body] = mass
+        g.body_inertia[:, g.obj_body] = g.obj_inertia0 * scale[:, None]
+        g.body_subtreemass[:, g.obj_body] = mass
+        g.body_subtreemass[:, 0] = g.world_subtreemass0 + mass - g.obj_mass0
 
     def close(self) -> None:
         self.groups.clear()
