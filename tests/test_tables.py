@@ -201,3 +201,30 @@ def test_results_of_one_run_id_are_one_run_wherever_its_checkpoint_lies(tmp_path
     teacher("other", "20261221T000000Z-bbbbbb", "/root/runs/025_mug/model_99.pt", 0.3, "2026-12-21T00:00:00+00:00")
     row = build_tables(*load_results(tmp_path))["main"].row("state teacher", "crossdex", "025_mug")
     assert row["shadow"] == "0.400"  # another run id in the same folder: a second run, averaged
+
+
+def test_results_from_before_run_ids_join_the_run_of_their_checkpoint_folder(tmp_path):
+    """A run trained before run ids and resumed after them is one run: its old checkpoints' results (no run_id)
+    adopt the id that newer results of the same folder and recipe carry, unless the folder holds several ids."""
+    def teacher(name: str, ckpt: str, shadow: float, date: str, run_id: str | None = None, **env) -> None:
+        metrics, config = _teacher("025_mug", {"shadow": shadow}, "x", env_overrides=env)
+        metrics = {**metrics, "checkpoint": ckpt, **({"run_id": run_id} if run_id else {})}
+        _write(tmp_path, name, "teacher_eval", metrics, config, date=date)
+
+    def shadow(recipe: str = "arm_action cartesian") -> str:
+        return build_tables(*load_results(tmp_path))["main"].row("state teacher", "crossdex", "025_mug",
+                                                                  recipe)["shadow"]
+
+    teacher("old", "/root/runs/025_mug/model_249.pt", 0.1, "2026-12-20T00:09:00+00:00", arm_action="cartesian")
+    teacher("old-cpu", "runs/moved/model_1299.pt", 0.3, "2026-12-20T01:00:00+00:00", arm_action="cartesian")
+    teacher("new", "/root/runs/025_mug/model_1599.pt", 0.5, "2026-12-20T03:40:00+00:00", "20261220T033546Z-aaaaaa",
+            arm_action="cartesian")
+    teacher("new-cpu", "runs/moved/model_1599.pt", 0.7, "2026-12-20T03:48:00+00:00", "20261220T033546Z-aaaaaa",
+            arm_action="cartesian")
+    assert shadow() == "0.700"  # one run: its newest result
+    teacher("paper", "/root/runs/025_mug/model_99.pt", 0.2, "2026-12-20T00:01:00+00:00")  # another recipe
+    assert shadow("paper") == "0.200" and shadow() == "0.700"
+    teacher("second", "/root/runs/025_mug/model_2.pt", 0.9, "2026-12-21T00:00:00+00:00", "20261221T000000Z-bbbbbb",
+            arm_action="cartesian")
+    # /root/runs/025_mug now holds two ids of that recipe: its old result adopts neither and counts on its own
+    assert shadow() == f"{(0.7 + 0.9 + 0.1) / 3:.3f}"

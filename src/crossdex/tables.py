@@ -16,7 +16,7 @@ import math
 import os
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +49,12 @@ class Result:
     device: str
     metrics: dict[str, Any]
     config: dict[str, Any]
+    folder_run_id: str | None = None  # the run id other results from the same checkpoint folder carry
+
+    @property
+    def checkpoint_folder(self) -> str | None:
+        ckpt = self.metrics.get("checkpoint") or self.config.get("ckpt")
+        return str(Path(ckpt).parent) if ckpt else None
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -75,12 +81,12 @@ class Result:
     @property
     def run(self) -> str:
         """The run a result belongs to: the ``run_id`` its checkpoint carries (the same across resumes and machines),
-        else its checkpoint's folder, else the file itself."""
+        else the one results of its checkpoint's folder carry (:func:`adopt_run_ids`), else that folder, else the
+        file itself."""
         run_id = self.metrics.get("run_id")
         if isinstance(run_id, str) and run_id:
             return run_id
-        ckpt = self.metrics.get("checkpoint") or self.config.get("ckpt")
-        return str(Path(ckpt).parent) if ckpt else str(self.path)
+        return self.folder_run_id or self.checkpoint_folder or str(self.path)
 
     @property
     def success(self) -> dict[str, float]:
@@ -109,7 +115,23 @@ def load_results(folder: Path) -> tuple[list[Result], dict[str, str]]:
         metrics, config = data.get("metrics"), data.get("config")
         results.append(Result(path, data["kind"], str(data.get("date", "")), str(data.get("device", "?")),
                               metrics if isinstance(metrics, dict) else {}, config if isinstance(config, dict) else {}))
+    adopt_run_ids(results)
     return results, skipped
+
+
+def adopt_run_ids(results: list[Result]) -> None:
+    """Give results written before run ids (no ``metrics.run_id``) the id that results of the same checkpoint
+    folder and training recipe carry, so a run resumed after run ids came counts as one run with its older
+    checkpoints (in place). A folder whose results of that recipe carry several ids is ambiguous: none adopted."""
+    ids: dict[tuple[str, str | None], set[str]] = defaultdict(set)
+    for r in results:
+        run_id, folder = r.metrics.get("run_id"), r.checkpoint_folder
+        if isinstance(run_id, str) and run_id and folder:
+            ids[(folder, training_aids(r))].add(run_id)
+    for i, r in enumerate(results):
+        found = ids.get((r.checkpoint_folder or "", training_aids(r)), set())
+        if not r.metrics.get("run_id") and len(found) == 1:
+            results[i] = replace(r, folder_run_id=next(iter(found)))
 
 
 # ------------------------------------------------------------------------------------------------ pooling
