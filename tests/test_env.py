@@ -329,6 +329,10 @@ def test_bad_config_key_is_rejected():
         load_env_cfg(arm_delta_scale=0.0)
     with pytest.raises(ConfigError, match=r"arm_linear_scale -0.01 must be > 0 \(m per step"):
         load_env_cfg(arm_linear_scale=-0.01)
+    with pytest.raises(ConfigError, match="arm_ik_damping 0.0 must be > 0"):
+        load_env_cfg(arm_ik_damping=0.0)
+    with pytest.raises(ConfigError, match="log_every 0 must be >= 1"):
+        load_env_cfg(log_every=0)
     with pytest.raises(ConfigError, match="success_rule 'total' is not one of consecutive, cumulative, forced_lift"):
         load_env_cfg(success_rule="total")
 
@@ -529,3 +533,21 @@ def test_an_evaluation_without_numbers_is_refused():
         check_evaluated(hands, {"allegro": "no retarget network"}, required=("shadow", "allegro"))
     with pytest.raises(CrossDexError, match="evaluation failed for hand 'shadow': unknown key"):
         check_evaluated(hands, {h: "unknown key" for h in hands})
+
+
+def test_episode_stats_report_means_over_the_ended_episodes_every_log_every_steps():
+    from crossdex.envs.episode_stats import EpisodeStats
+
+    stats = EpisodeStats(["a", "b"], torch.tensor([0, 0, 1, 1]), ["r_x"], log_every=2)
+    sums = {"r_x": torch.tensor([1.0, 2.0, 3.0, 4.0])}
+    no = torch.zeros(4, dtype=torch.bool)
+    stats.add(torch.tensor([True, False, False, False]), torch.tensor([True, False, False, False]), no,
+              torch.tensor([10, 0, 0, 0]), sums)
+    assert stats.take(1) == {}  # not a reporting step: nothing, and nothing is lost
+    stats.add(torch.tensor([False, True, False, False]), no, torch.tensor([False, True, False, False]),
+              torch.tensor([0, 30, 0, 0]), sums)
+    log = stats.take(2)
+    assert set(log) == {"Success/a", "Fall/a", "Episode_length/a", "Episode_Reward/r_x"}  # no episode of b ended
+    assert (float(log["Success/a"]), float(log["Fall/a"]), float(log["Episode_length/a"])) == (0.5, 0.5, 20.0)
+    assert float(log["Episode_Reward/r_x"]) == 1.5  # (1 + 2) / 2
+    assert stats.take(4) == {}  # reported sums start over

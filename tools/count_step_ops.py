@@ -28,9 +28,11 @@ from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import run_command
 from crossdex.results import write_result
 
-# aten ops whose CUDA kernels return a result the host must wait for (a scalar or a data-dependent shape)
+# aten ops that make the host wait for the GPU queue: a scalar or a data-dependent shape back on the host, the error
+# check of the linear-algebra ops without ``_ex`` (their ``info`` is read on the host), and a tensor made from Python
+# data (``lift_fresh``: a copy from pageable host memory waits for the stream)
 SYNC_OPS = {"_local_scalar_dense", "is_nonzero", "item", "nonzero", "masked_select", "unique", "_unique2",
-            "repeat_interleave"}
+            "repeat_interleave", "linalg_solve", "linalg_inv", "linalg_cholesky", "cholesky", "lift_fresh"}
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
 

@@ -35,7 +35,9 @@ def joint_step(jacobian: torch.Tensor, twist: torch.Tensor, damping: float, max_
     than ``max_step``."""
     eye = torch.eye(jacobian.shape[1], device=jacobian.device, dtype=jacobian.dtype)
     gram = jacobian @ jacobian.transpose(1, 2) + damping * eye
-    dq = (jacobian.transpose(1, 2) @ torch.linalg.solve(gram, twist[..., None])).squeeze(-1)
+    # solve_ex: no error check, which would wait for the GPU; with damping > 0 the system is never singular
+    solution = torch.linalg.solve_ex(gram, twist[..., None]).result
+    dq = (jacobian.transpose(1, 2) @ solution).squeeze(-1)
     largest = dq.abs().amax(dim=-1, keepdim=True)
     return dq * (max_step / largest.clamp_min(max_step))
 

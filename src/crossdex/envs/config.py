@@ -78,8 +78,9 @@ class GraspEnvCfg:
                               "joint limits)")
         if not self.reset_arm_noise >= 0.0:
             raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0 (rad)")
-        if not self.arm_ik_damping >= 0.0:
-            raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be >= 0")
+        if not self.arm_ik_damping > 0.0:
+            raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be > 0 (without damping the least squares "
+                              "are singular at the stretched rest pose)")
         if self.log_every < 1:
             raise ConfigError(f"log_every {self.log_every} must be >= 1 (steps between episode statistics)")
         if not 0.0 < self.action_moving_average <= 1.0:
