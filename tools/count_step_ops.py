@@ -23,6 +23,7 @@ from pathlib import Path
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
+import crossdex
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import run_command
@@ -30,14 +31,16 @@ from crossdex.results import write_result
 
 # aten ops that make the host wait for the GPU queue: a scalar or a data-dependent shape back on the host, the error
 # check of the linear-algebra ops without ``_ex`` (their ``info`` is read on the host), and a tensor made from Python
-# data (``lift_fresh``: a copy from pageable host memory waits for the stream)
+# data (``lift_fresh`` of more than a scalar: a copy from pageable host memory waits for the stream)
 SYNC_OPS = {"_local_scalar_dense", "is_nonzero", "item", "nonzero", "masked_select", "unique", "_unique2",
             "repeat_interleave", "linalg_solve", "linalg_inv", "linalg_cholesky", "cholesky", "lift_fresh"}
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+SRC = str(Path(crossdex.__file__).resolve().parents[1])  # the source tree that runs (sites are named within it)
 
 
 def _is_sync(func, args) -> bool:
     name = func._schema.name.split("::")[-1]
+    if name == "lift_fresh":  # a 0-dim one is a Python scalar (t[i] = 0.0), which CUDA kernels take by value
+        return args[0].dim() > 0
     if name in SYNC_OPS:
         return True
     if name in ("index", "index_put", "index_put_") and len(args) > 1:  # a boolean mask as an index

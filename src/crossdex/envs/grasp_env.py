@@ -379,7 +379,7 @@ class GraspEnv(VecEnv):
                 offset, xy0 = torch.where(gc, bank.mount_offset[pick], offset), torch.where(gc, bank.object_xy0[pick], xy0)
                 grasp_actions = bank.actions[pick].clone()
                 if cfg.arm_action != "absolute":  # the bank's arm actions are absolute; a held grasp's step is 0
-                    grasp_actions[:, :NUM_ARM] = 0.0
+                    grasp_actions[:, :NUM_ARM].zero_()
                 actions = torch.where(gc, grasp_actions, actions)
             g.qpos.copy_(torch.where(mc, qpos, g.qpos))
             g.qvel.copy_(torch.where(mc, qvel, g.qvel))
