@@ -12,9 +12,9 @@ from crossdex.scene.config import load_scene_cfg
 
 
 # Env settings that belong to one run, not to the trained policy: an evaluation chooses its own (and starts every
-# episode from the rest pose: start_state_fraction is a training curriculum).
+# episode from the rest pose: start_state_fraction is a training curriculum; log_every is how often it reports).
 RUN_ENV_KEYS = ("num_envs", "hands", "objects", "device", "seed", "success_steps", "allow_standin_retarget",
-                "student_obs", "start_state_fraction", "start_state_stages")
+                "student_obs", "start_state_fraction", "start_state_stages", "log_every")
 
 
 def plain_settings(cfg: Any) -> dict:
