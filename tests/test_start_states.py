@@ -372,3 +372,18 @@ def test_start_stages_option_defaults_to_the_hand_at_the_object():
         start_stages_option("grasp", False)
     with pytest.raises(ValueError, match="--start-stages: stages 'lift': choose from reach"):
         start_stages_option("lift", True)
+
+
+def test_the_stretched_out_rest_pose_is_close_to_singular_for_the_palm():
+    """At the zero arm pose the palm can hardly move in one direction (a cartesian twist there needs large joint
+    steps); with the elbow bent it moves freely. ``approach_report`` reports this as ``palm_reach_sigma``."""
+    approach_report = approach_report_tool()
+    env = box_env(len(HANDS))
+    sigma = {}
+    for name, pose in (("rest", [0.0] * 6), ("bent", [0.0, 0.2, 0.4, 0.0, 0.2, 0.0])):
+        for g in env.groups:
+            g.qpos[:, g.arm_qadr] = torch.tensor(pose)
+            g.sim.kinematics()
+        sigma[name] = approach_report.palm_reach_sigma(env)
+    assert (sigma["rest"] < 0.01).all() and (sigma["bent"] > 0.05).all()  # m per rad
+    assert (sigma["bent"] > 10 * sigma["rest"]).all()

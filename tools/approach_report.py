@@ -3,7 +3,9 @@ captured start states) and reports per hand: how close the fingertips and the pa
 many steps they were "near" (the reward's r_height condition), how high the object went, where the palm was
 at ``--pose-step`` (offset from the object's centre, world frame, and the palm normal's z: -1 is facing down) and
 how far the fingers had closed (the actuated joints projected on the scripted grasp's open -> closed motion:
-0 open, 1 the closed power grasp; its mean while near and its highest).
+0 open, 1 the closed power grasp; its mean while near and its highest), and how freely the arm can move the palm at
+the start and at ``--pose-step`` (the smallest singular value of the palm's linear Jacobian, m per rad: small near
+a singular pose, as the stretched-out rest pose is).
 
 ``--script-finish STEP`` asks whether the policy's own approach is graspable: from control step STEP the script
 takes over each env where the policy left it, closes the hand (the power grasp, the arm held) and lifts the palm
@@ -55,6 +57,13 @@ def closure_lines(env: GraspEnv) -> list[tuple[torch.Tensor, torch.Tensor]]:
         q_open, q_closed = env.hand_targets(i, g, acts["open"])[0], env.hand_targets(i, g, acts["closed"])[0]
         lines.append((q_open, q_closed - q_open))
     return lines
+
+
+def palm_reach_sigma(env: GraspEnv) -> torch.Tensor:
+    """How freely each env's arm can move its palm: the smallest singular value of the palm's linear Jacobian
+    (m per rad of joint motion in its stiffest direction; 0 at a singular pose such as the arm stretched out),
+    (num_envs,)."""
+    return torch.linalg.svdvals(env.palm_jacobians()[:, :3])[:, -1]
 
 
 def hand_closure(env: GraspEnv, lines: list[tuple[torch.Tensor, torch.Tensor]]) -> torch.Tensor:
@@ -128,6 +137,7 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
     lines = closure_lines(env)
     env.reset(torch.arange(n, device=env.device))
     obs, s = env.get_observations(), env.state()
+    sigma_start = palm_reach_sigma(env)
     for t in range(1, steps + 1):
         with torch.no_grad():
             actions = policy(obs)
@@ -149,7 +159,8 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
         closure_near += near * closure
         max_closure = torch.where(alive, torch.maximum(max_closure, closure), max_closure)
         if t == pose_step:
-            pose = (s["palm"] - s["object_point"], palm_normals(env)[:, 2], closure, alive.clone())
+            pose = (s["palm"] - s["object_point"], palm_normals(env)[:, 2], closure, alive.clone(),
+                    palm_reach_sigma(env))
         alive &= ~done
     out = {}
     for h, sl in env.envs_per_hand.items():
@@ -157,7 +168,8 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
              "near_steps": round(float(near_steps[sl].mean()), 1),
              "highest_height": round(float(highest[sl].mean()), 3),
              "highest_height_best": round(float(highest[sl].max()), 3),
-             "max_closure": round(float(max_closure[sl].mean()), 3)}
+             "max_closure": round(float(max_closure[sl].mean()), 3),
+             "palm_reach_sigma_at_start": round(float(sigma_start[sl].mean()), 4)}
         if bool((near_steps[sl] > 0).any()):
             m = near_steps[sl] > 0
             r["mean_closure_while_near"] = round(float((closure_near[sl][m] / near_steps[sl][m]).mean()), 3)
@@ -166,6 +178,7 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
             r["palm_offset_at_pose_step"] = [round(float(x), 3) for x in pose[0][sl][m].mean(0)]
             r["palm_normal_z_at_pose_step"] = round(float(pose[1][sl][m].mean()), 3)
             r["closure_at_pose_step"] = round(float(pose[2][sl][m].mean()), 3)
+            r["palm_reach_sigma_at_pose_step"] = round(float(pose[4][sl][m].mean()), 4)
         if finish is not None:
             r["finish_success"] = round(float(succeeded[sl].float().mean()), 3)
             r["finish_highest_height"] = round(float(finish_highest[sl].mean()), 3)

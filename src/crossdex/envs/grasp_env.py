@@ -254,6 +254,11 @@ class GraspEnv(VecEnv):
             prev.copy_(targets)
             g.ctrl.copy_(prev)
 
+    def palm_jacobians(self) -> torch.Tensor:
+        """(num_envs, 6, 6) Jacobians of every env's palm twist (linear; angular, arm base frame) over its arm
+        joints, at the current state (what ``arm_action: cartesian`` inverts)."""
+        return torch.cat([self._palm_jacobian(g) for g in self.groups])
+
     def _palm_jacobian(self, g: HandGroup) -> torch.Tensor:
         return palm_jacobian(g.xanchor[:, g.arm_jid], g.xaxis[:, g.arm_jid], g.site_xpos[:, g.palm_site],
                              self._base_quat_inv)
