@@ -5,9 +5,9 @@ On the GPU every torch operation is a kernel launch from Python, and a host sync
 after it no longer overlap with the GPU's work. Both counts are the same on every device, so they can be measured
 here on the CPU: the ops of ``GraspEnv.step`` (the physics is Warp, not torch, and is not counted) and each sync
 with the line of crossdex code that caused it; ``kernel_ops`` leaves out the views (select, slice, expand, ...),
-which launch nothing, and ``ops_by_function`` counts those per crossdex function. Episodes are ``--episode-length`` steps and start staggered, so
-resets happen in most steps, as they do at 8192 envs (some 27 per step with 300-step episodes). A ``step_ops`` JSON
-goes to docs/results/.
+which launch nothing, and ``ops_by_function`` counts those per crossdex function. Episodes are
+``--episode-length`` steps and start staggered, so resets happen in most steps, as they do at 8192 envs (some 27
+per step with 300-step episodes). A ``step_ops`` JSON goes to docs/results/.
 
     python tools/count_step_ops.py --envs 16 --steps 20
 """

@@ -381,7 +381,8 @@ class GraspEnv(VecEnv):
                 gc = grasp[:, None]
                 qpos, qvel = torch.where(gc, bank.qpos[pick], qpos), torch.where(gc, bank.qvel[pick], qvel)
                 targets = torch.where(gc, bank.targets[pick], targets)
-                offset, xy0 = torch.where(gc, bank.mount_offset[pick], offset), torch.where(gc, bank.object_xy0[pick], xy0)
+                offset = torch.where(gc, bank.mount_offset[pick], offset)
+                xy0 = torch.where(gc, bank.object_xy0[pick], xy0)
                 grasp_actions = bank.actions[pick].clone()
                 if cfg.arm_action != "absolute":  # the bank's arm actions are absolute; a held grasp's step is 0
                     grasp_actions[:, :NUM_ARM].zero_()
