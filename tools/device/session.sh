@@ -36,7 +36,10 @@ if ls $HOME/wcstage/part.* > /dev/null 2>&1; then  # kernels compiled in an earl
 fi
 pack_kernels() {  # the compiled cache into $OUT/kernels, unless it needs more parts than $OUT has files left
   [ "$keep" = 1 ] && [ -d $WARP_CACHE_PATH ] || return 0
-  mkdir -p $OUT/kernels && tar cf - -C $HOME warpcache | xz -T0 -6 | split -b 15M -d - $OUT/kernels/part.
+  # binaries and their meta files only: warp loads a module from them and regenerates the sources on a miss
+  echo "kernel cache: $(du -sh $WARP_CACHE_PATH | cut -f1)"
+  mkdir -p $OUT/kernels && tar cf - -C $HOME --exclude='*.cu' --exclude='*.cpp' warpcache | xz -T0 -3 \
+    | split -b 15M -d - $OUT/kernels/part.
   n=$(ls $OUT/kernels | wc -l)
   if [ "$n" -gt 3 ]; then rm -rf $OUT/kernels; echo "kernel cache: $n parts, more than \$OUT can bring back"; fi
   echo "kernel cache packed: $n parts, $(elapsed) s"; keep=0
