@@ -32,6 +32,13 @@ def box_env(num_envs: int, **overrides) -> GraspEnv:
                                  allow_standin_retarget=True, **overrides))
 
 
+def set_arm_pose(env: GraspEnv, pose: list[float]) -> None:
+    """Every world's arm joints at ``pose`` (rad), kinematics recomputed."""
+    for g in env.groups:
+        g.qpos[:, g.arm_qadr] = torch.tensor(pose)
+        g.sim.kinematics()
+
+
 @pytest.fixture(scope="module")
 def captured(tmp_path_factory) -> tuple:
     cache = tmp_path_factory.mktemp("cache")
@@ -323,10 +330,9 @@ def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
     from crossdex.envs.actions import scale_to_limits
 
     env = box_env(len(HANDS))
-    for g in env.groups:  # elbow bent, palm above the table: the rises are inside the workspace (near the rest pose
-        # the arm is almost straight and a rise with the palm's orientation kept can be out of reach)
-        g.qpos[:, g.arm_qadr] = torch.tensor([0.0, 0.2, 0.4, 0.0, 0.2, 0.0])
-        g.sim.kinematics()
+    # elbow bent, palm above the table: the rises are inside the workspace (near the rest pose the arm is almost
+    # straight and a rise with the palm's orientation kept can be out of reach)
+    set_arm_pose(env, [0.0, 0.2, 0.4, 0.0, 0.2, 0.0])
     rise = torch.tensor([0.10, 0.05])
     arm = approach_report.lift_targets(env, rise)
     for i, g in enumerate(env.groups):
@@ -381,9 +387,7 @@ def test_the_stretched_out_rest_pose_is_close_to_singular_for_the_palm():
     env = box_env(len(HANDS))
     sigma = {}
     for name, pose in (("rest", [0.0] * 6), ("bent", [0.0, 0.2, 0.4, 0.0, 0.2, 0.0])):
-        for g in env.groups:
-            g.qpos[:, g.arm_qadr] = torch.tensor(pose)
-            g.sim.kinematics()
+        set_arm_pose(env, pose)
         sigma[name] = approach_report.palm_reach_sigma(env)
     assert (sigma["rest"] < 0.01).all() and (sigma["bent"] > 0.05).all()  # m per rad
     assert (sigma["bent"] > 10 * sigma["rest"]).all()

@@ -37,8 +37,7 @@ SYNC_OPS = {"_local_scalar_dense", "is_nonzero", "item", "nonzero", "masked_sele
 SRC = str(Path(crossdex.__file__).resolve().parents[1])  # the source tree that runs (sites are named within it)
 
 
-def _is_sync(func, args) -> bool:
-    name = func._schema.name.split("::")[-1]
+def _is_sync(name: str, args) -> bool:
     if name == "lift_fresh":  # a 0-dim one is a Python scalar (t[i] = 0.0), which CUDA kernels take by value
         return args[0].dim() > 0
     if name in SYNC_OPS:
@@ -81,11 +80,12 @@ class OpCounter(TorchDispatchMode):
         return super().__exit__(*exc)
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-        self.ops[func._schema.name.split("::")[-1]] += 1
+        name = func._schema.name.split("::")[-1]
+        self.ops[name] += 1
         if not func.is_view:  # views (select, slice, expand, ...) launch no kernel
             self.kernel_ops += 1
             self.op_functions[_site(function=True)] += 1
-        if _is_sync(func, args):
+        if _is_sync(name, args):
             self.sync_sites[_site()] += 1
         return func(*args, **(kwargs or {}))
 

@@ -52,6 +52,12 @@ class Result:
     folder_run_id: str | None = None  # the run id other results from the same checkpoint folder carry
 
     @property
+    def run_id(self) -> str | None:
+        """The ``run_id`` the result's checkpoint carries (None for results written before run ids)."""
+        run_id = self.metrics.get("run_id")
+        return run_id if isinstance(run_id, str) and run_id else None
+
+    @property
     def checkpoint_folder(self) -> str | None:
         ckpt = self.metrics.get("checkpoint") or self.config.get("ckpt")
         return str(Path(ckpt).parent) if ckpt else None
@@ -83,10 +89,7 @@ class Result:
         """The run a result belongs to: the ``run_id`` its checkpoint carries (the same across resumes and machines),
         else the one results of its checkpoint's folder carry (:func:`adopt_run_ids`), else that folder, else the
         file itself."""
-        run_id = self.metrics.get("run_id")
-        if isinstance(run_id, str) and run_id:
-            return run_id
-        return self.folder_run_id or self.checkpoint_folder or str(self.path)
+        return self.run_id or self.folder_run_id or self.checkpoint_folder or str(self.path)
 
     @property
     def success(self) -> dict[str, float]:
@@ -125,12 +128,13 @@ def adopt_run_ids(results: list[Result]) -> None:
     checkpoints (in place). A folder whose results of that recipe carry several ids is ambiguous: none adopted."""
     ids: dict[tuple[str, str | None], set[str]] = defaultdict(set)
     for r in results:
-        run_id, folder = r.metrics.get("run_id"), r.checkpoint_folder
-        if isinstance(run_id, str) and run_id and folder:
-            ids[(folder, training_aids(r))].add(run_id)
+        if r.run_id and r.checkpoint_folder:
+            ids[(r.checkpoint_folder, training_aids(r))].add(r.run_id)
     for i, r in enumerate(results):
-        found = ids.get((r.checkpoint_folder or "", training_aids(r)), set())
-        if not r.metrics.get("run_id") and len(found) == 1:
+        if r.run_id or not r.checkpoint_folder:
+            continue
+        found = ids.get((r.checkpoint_folder, training_aids(r)), set())
+        if len(found) == 1:
             results[i] = replace(r, folder_run_id=next(iter(found)))
 
 
