@@ -2,7 +2,7 @@
 # The last call on a GPU machine, after the calls that copy the first wheel parts to ~/stage (docs/training.md):
 # unpack the site, train a teacher, then benchmark with the kernels it compiled. Run from the tree root in a call
 # that carries .devassets and the last wheel part (.devwheels/x3).
-# usage: LIMIT=580 BENCH=150 [OBJ=025_mug] [CKPT_IN=~/ckpt-in/model_N.pt] [KEEP_KERNELS=1]
+# usage: LIMIT=580 BENCH=150 [OBJ=025_mug] [CKPT_IN=~/ckpt-in/model_N.pt]
 #          bash tools/device/session.sh [train args]
 #   LIMIT  seconds this call may use in all (a little under the call's limit and the session's device time left)
 #   BENCH  seconds kept for the benchmarks at the end (0: none unless the teacher leaves time); the default-scene
@@ -11,9 +11,9 @@
 #   the teacher (train hands evaluated, 128 episodes, no recording) gets LIMIT - BENCH if that is over 240 s: fresh,
 #          or resumed from CKPT_IN (a checkpoint copied to the machine by a call of its own, docs/training.md)
 #   the warp kernel cache: parts copied to ~/wcstage by earlier calls (from .devkernels, which an earlier session
-#          brought back) are unpacked into ~/warpcache first; without them the kernels compile (380 s for the mug scene
-#          on an H200, 2026-12-20) and, with KEEP_KERNELS=1 (the default then), the cache compiled here comes back
-#          xz-compressed in $OUT/kernels/part.NN (at most 3 parts of 15 MB, beside the teacher's 4 files and bench.tgz)
+#          brought back) are unpacked into ~/warpcache first; without them the kernels compile (380-400 s for the mug
+#          scene on an H200, 2026-12-20); tools/device/pack_kernels.sh, in a call of its own after this one, brings
+#          the compiled cache back (it does not fit beside the checkpoint: $OUT returns 64 MiB in all)
 # e.g. LIMIT=580 BENCH=150 bash tools/device/session.sh --env "reward={fall_penalty: 10.0}" start_state_fraction=0.5 \
 #        arm_action=cartesian
 set -uo pipefail
@@ -29,21 +29,10 @@ if ls $HOME/stage/part.* > /dev/null 2>&1; then
 fi
 export WARP_CACHE_PATH=$HOME/warpcache  # the teacher's cache (run.sh): its kernels are the bench's
 for p in .devkernels/part.*; do [ -e "$p" ] && mkdir -p $HOME/wcstage && cp "$p" $HOME/wcstage/; done
-keep=${KEEP_KERNELS:-1}
 if ls $HOME/wcstage/part.* > /dev/null 2>&1; then  # kernels compiled in an earlier session (same warp, sm_90)
-  cat $HOME/wcstage/part.* | tar xJ -C $HOME && rm -rf $HOME/wcstage && keep=${KEEP_KERNELS:-0}
+  cat $HOME/wcstage/part.* | tar xJ -C $HOME && rm -rf $HOME/wcstage
   echo "kernel cache unpacked: $(du -sh $WARP_CACHE_PATH | cut -f1), $(elapsed) s"
 fi
-pack_kernels() {  # the compiled cache into $OUT/kernels, unless it needs more parts than $OUT has files left
-  [ "$keep" = 1 ] && [ -d $WARP_CACHE_PATH ] || return 0
-  # binaries and their meta files only: warp loads a module from them and regenerates the sources on a miss
-  echo "kernel cache: $(du -sh $WARP_CACHE_PATH | cut -f1)"
-  mkdir -p $OUT/kernels && tar cf - -C $HOME --exclude='*.cu' --exclude='*.cpp' warpcache | xz -T0 -3 \
-    | split -b 15M -d - $OUT/kernels/part.
-  n=$(ls $OUT/kernels | wc -l)
-  if [ "$n" -gt 3 ]; then rm -rf $OUT/kernels; echo "kernel cache: $n parts, more than \$OUT can bring back"; fi
-  echo "kernel cache packed: $n parts, $(elapsed) s"; keep=0
-}
 bench=(bash tools/device/run.sh bench --steps 100 --object "${OBJ:-025_mug}")
 fewer=(substeps=2 "contact_solref=[0.02,1.0]" stream_per_model=true)
 left() { echo $(( $1 - $(elapsed) )); }
@@ -58,7 +47,6 @@ if [ "$H" -gt 240 ]; then
 else
   echo "no teacher: $H s left"
 fi
-pack_kernels  # before the bench, so that a bench cut short still leaves them
 if [ "$(left "$LIMIT")" -gt 60 ]; then
   mkdir -p $OUT/results  # a bench cut off before its first JSON still leaves its log in the archive
   timeout "$(left "$LIMIT")" "${bench[@]}" --envs 8192,16384
