@@ -36,8 +36,11 @@ success_rule: consecutive                # consecutive: success_steps lifted ste
                                          # frozen for success_steps steps, then the hand must still be near the
                                          # object (official code's test); docs/environment.md
 fall_height: 0.2                         # object base below this height -> terminated (table top 0.3)
-reset_arm_noise: 0.2                     # rad, uniform, around the zero pose
-reset_arm_noise_unit: rad                # rad: uniform within +-reset_arm_noise rad of zero; range: each joint uniform
+arm_rest_pose: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # rad, the arm's start before its noise (zero: the official
+                                         # code, arm stretched and near-singular for the palm; [0, 0, 0.8, 0, 0, 0]
+                                         # bends the elbow, palm over the table: docs/training.md)
+reset_arm_noise: 0.2                     # rad, uniform, around arm_rest_pose
+reset_arm_noise_unit: rad                # rad: uniform within +-reset_arm_noise rad; range: each joint uniform
                                          # in reset_arm_noise x [lower, upper] of its limits (official CrossDex code,
                                          # resetDofPosRandomInterval 0.2: up to +-0.45-1.26 rad on the RM65)
 reset_object_xy_noise: 0.01              # m, uniform

@@ -300,6 +300,25 @@ def test_reset_arm_noise_bounds(unit):
     assert (q.abs().max() > 0.3) == (unit == "range")
 
 
+def test_arm_rest_pose_centres_the_reset_noise():
+    """The arm starts within +-0.2 rad of ``arm_rest_pose`` (the elbow bent by 0.8 rad here), not of zero; the
+    elbow bend lowers the palm."""
+    rest = (0.0, 0.0, 0.8, 0.0, 0.0, 0.0)
+    bent, straight = make_env(arm_rest_pose=rest), make_env()
+    for g, g0 in zip(bent.groups, straight.groups):
+        q = g.qpos[:, g.arm_qadr]
+        assert ((q - torch.tensor(rest)).abs() <= 0.2 + 1e-6).all()
+        assert (q[:, 2] >= 0.6 - 1e-6).all()
+        assert g.site_xpos[:, g.palm_site, 2].mean() < g0.site_xpos[:, g0.palm_site, 2].mean() - 0.05
+
+
+def test_arm_rest_pose_needs_six_finite_angles():
+    with pytest.raises(ConfigError, match=r"arm_rest_pose \[0.0, 0.8\] must be 6 finite arm joint angles"):
+        load_env_cfg(arm_rest_pose=[0.0, 0.8])
+    with pytest.raises(ConfigError, match="arm_rest_pose .* must be 6 finite"):
+        load_env_cfg(arm_rest_pose=[0.0, 0.0, float("nan"), 0.0, 0.0, 0.0])
+
+
 def test_reset_arm_noise_rejects_a_bad_unit_or_fraction():
     with pytest.raises(ConfigError, match="reset_arm_noise_unit 'deg' is not one of rad, range"):
         load_env_cfg(reset_arm_noise_unit="deg")

@@ -192,6 +192,16 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
     banks = saved["config"]["start_state_banks"]
     assert {h: banks[h]["box"]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
     assert all(len(banks[h]["box"]["sha256"]) == 16 for h in HANDS)
+    # An evaluation in other settings than training's (a bent-elbow rest pose) names them and stays out of tables.
+    bent = eval_cli.main(["--ckpt", str(ckpt), "--hands", HANDS[0], "--envs-per-hand", "2", "--episodes", "2",
+                          "--device", "cpu", "--allow-standin-retarget", "--env", "arm_rest_pose=[0,0,0.8,0,0,0]",
+                          "--results-dir", str(tmp_path / "res")])
+    assert json.loads(bent["result_path"].read_text())["config"]["eval_env_overrides"] == {
+        "arm_rest_pose": [0, 0, 0.8, 0, 0, 0]}
+    with pytest.raises(ConfigError, match="unknown key 'arm_rest'"):
+        eval_cli.main(["--ckpt", str(ckpt), "--hands", HANDS[0], "--device", "cpu", "--env", "arm_rest=[0]"])
+    with pytest.raises(SystemExit):  # a setting of the evaluation itself: one usage line
+        eval_cli.main(["--ckpt", str(ckpt), "--device", "cpu", "--env", "num_envs=4"])
     # The approach report from the captured states: every palm starts near the object, so it was near at once.
     approach_report = approach_report_tool()
 

@@ -51,6 +51,13 @@ def tables(tmp_path):
            {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
             "action_mode": "eigengrasp", "obs_hand_dof": False, "obs_embodiment_label": False,
             "obs_mount_offset": False}, date="2026-12-22T10:00:00+00:00")
+    _write(d / "sub", "t-mug-a-bent", "teacher_eval",  # evaluated in other env settings: in no table either
+           {"object": "025_mug", "iterations": 100, "episodes_per_hand": 512, "success": {"leap": 0.9},
+            "checkpoint": "/runs/a/model_99.pt"},
+           {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
+            "action_mode": "eigengrasp", "obs_hand_dof": False, "obs_embodiment_label": False,
+            "obs_mount_offset": False, "eval_env_overrides": {"arm_rest_pose": [0, 0, 0.8, 0, 0, 0]}},
+           date="2026-12-23T10:00:00+00:00")
     _write(d, "t-box", "teacher_eval", *_teacher("box", {"shadow": 1.0}, "c", env_overrides={"start_state_fraction": 0.5,
                                                  "arm_action": "delta", "success_rule": "cumulative",
                                                  "reward": {"fall_penalty": 10.0},
@@ -164,8 +171,8 @@ def test_finetune_table(tables):
 def test_other_kinds_and_unreadable_files_are_listed(tables):
     t = tables[0]["other"]
     assert t.row("env_bench")["why"] == "kind not tabulated" and t.row("env_bench")["files"] == "1"
-    untabulated = t.row("teacher_eval")  # the custom method and the forced-lift evaluation
-    assert untabulated["files"] == "2" and untabulated["newest"] == "t-mug-a-forced.json"
+    untabulated = t.row("teacher_eval")  # the custom method, the forced-lift and the bent-rest-pose evaluations
+    assert untabulated["files"] == "3" and untabulated["newest"] == "t-mug-a-bent.json"
     assert t.row("unreadable", "1", "broken.json")["why"].startswith("not valid JSON")
     with pytest.raises(KeyError):
         t.row("finetune_eval")
@@ -182,7 +189,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
     assert "| vector | paper | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
-    assert "from the 16 result files" in text
+    assert "from the 17 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])
 

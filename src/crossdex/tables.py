@@ -347,6 +347,8 @@ class Tabulator:
                 continue
             if r.metrics.get("success_rule", "consecutive") != "consecutive":  # one scoring protocol per table
                 continue
+            if r.config.get("eval_env_overrides"):  # evaluated in other settings than it was trained in
+                continue
             if method is not None and r.ablations != {**default_ablations(method), **knobs}:
                 continue
             out.append(r)

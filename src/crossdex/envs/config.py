@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from crossdex.config import check_choice, from_dict, read_yaml
@@ -51,6 +52,7 @@ class GraspEnvCfg:
     success_steps: int = 60
     success_rule: str = "consecutive"
     fall_height: float = 0.2
+    arm_rest_pose: tuple[float, ...] = (0.0,) * 6
     reset_arm_noise: float = 0.2
     reset_arm_noise_unit: str = "rad"
     reset_object_xy_noise: float = 0.01
@@ -72,6 +74,8 @@ class GraspEnvCfg:
         for name, unit in (("arm_delta_scale", "rad"), ("arm_linear_scale", "m"), ("arm_angular_scale", "rad")):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} {getattr(self, name)} must be > 0 ({unit} per step at action 1)")
+        if len(self.arm_rest_pose) != 6 or not all(math.isfinite(float(q)) for q in self.arm_rest_pose):
+            raise ConfigError(f"arm_rest_pose {list(self.arm_rest_pose)} must be 6 finite arm joint angles (rad)")
         check_choice("reset_arm_noise_unit", self.reset_arm_noise_unit, RESET_NOISE_UNITS)
         if self.reset_arm_noise_unit == "range" and not 0.0 <= self.reset_arm_noise <= 1.0:
             raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0 and <= 1 (a fraction of the "

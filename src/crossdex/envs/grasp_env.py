@@ -128,6 +128,7 @@ class GraspEnv(VecEnv):
         # each group's fresh start before its noise: qpos (qpos0, the hand at rest, the object upright at its
         # nominal start) and the hand's targets
         self._start_qpos, self._start_hand_targets = [], []
+        self._arm_rest = torch.tensor(cfg.arm_rest_pose, dtype=torch.float32, device=dev)
         for i, g in enumerate(self.groups):
             q = torch.tensor(g.mjm.qpos0, dtype=torch.float32, device=dev)
             q[g.hand_qadr] = self._reset_hand_q[i]
@@ -412,11 +413,11 @@ class GraspEnv(VecEnv):
             v.masked_fill_(mask, 0.0)
 
     def _reset_arm_q(self, g: HandGroup, u: torch.Tensor) -> torch.Tensor:
-        """Arm poses around zero from uniform samples ``u`` (n, 6) in [0, 1): uniform within +-``reset_arm_noise``
-        rad (unit ``rad``), or within ``reset_arm_noise`` x [lower, upper] of each joint's limits (unit ``range``: the
-        official code's ``resetDofPosRandomInterval``); clamped to the limits."""
+        """Arm poses around ``arm_rest_pose`` from uniform samples ``u`` (n, 6) in [0, 1): uniform within
+        +-``reset_arm_noise`` rad (unit ``rad``), or within ``reset_arm_noise`` x [lower, upper] of each joint's limits
+        (unit ``range``: the official code's ``resetDofPosRandomInterval``); clamped to the limits."""
         lo, hi = (g.arm_lo, g.arm_hi) if self.cfg.reset_arm_noise_unit == "range" else (-1.0, 1.0)
-        q = self.cfg.reset_arm_noise * (lo + (hi - lo) * u)
+        q = self._arm_rest + self.cfg.reset_arm_noise * (lo + (hi - lo) * u)
         return torch.minimum(torch.maximum(q, g.arm_lo), g.arm_hi)
 
     @contextmanager

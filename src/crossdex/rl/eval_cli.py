@@ -7,6 +7,9 @@ rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``stude
 (``tools/capture_start_states.py``; a diagnostic: can the policy lift what it already holds?) and writes a
 ``grasp_start_eval`` JSON, kept out of tables. ``--success-rule forced_lift`` scores with the official code's test
 instead of 30 lifted steps in a row (results under that rule are kept out of the tables, which use one protocol).
+``--env KEY=VALUE`` changes the checkpoint's env settings for this evaluation (e.g. ``arm_rest_pose=[0,0,0.8,0,0,0]``
+or ``friction_range=[0.5,1.5]``: how robust is the policy?); such results name the changes
+(``config.eval_env_overrides``) and are kept out of the tables too.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ from pathlib import Path
 
 import torch
 
-from crossdex.envs import GraspEnv
+from crossdex.config import parse_overrides
+from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.config import SUCCESS_RULES
 from crossdex.envs.start_states import bank_summary, start_stages_option
 from crossdex.errors import CrossDexError, run_command
@@ -28,7 +32,7 @@ from crossdex.rl.checkpoint import checkpoint_run_id, load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
-from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
+from crossdex.rl.env_settings import RUN_ENV_KEYS, checkpoint_env, env_from_settings, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 
 
@@ -58,12 +62,20 @@ def main(argv: list[str] | None = None) -> dict:
                    help="consecutive: 30 lifted steps in a row (the paper's text, the default); forced_lift: from "
                         "the first lifted step the targets are frozen for 30 steps and the hand must still be near "
                         "the object (the official code's test); cumulative: 30 lifted steps in all")
+    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/env.yaml settings that replace the checkpoint's for this evaluation, e.g. "
+                        "arm_rest_pose=[0,0,0.8,0,0,0] (results kept out of the tables)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
     try:
         stages = start_stages_option(args.start_stages, args.from_start_states)
-    except ValueError as exc:
+        env_overrides = parse_overrides(args.env, "--env")
+    except (ValueError, CrossDexError) as exc:
         p.error(str(exc))
+    run_keys = sorted(env_overrides.keys() & set(RUN_ENV_KEYS))
+    if run_keys:
+        p.error(f"--env {run_keys[0]}: a setting of the evaluation itself; use --hands, --object, --envs-per-hand, "
+                "--seed, --from-start-states or --start-stages")
     t0 = time.time()
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
     saved = checkpoint_env(ckpt, args.ckpt)
@@ -74,7 +86,10 @@ def main(argv: list[str] | None = None) -> dict:
         objects = list(saved["objects"])
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
-    env_keys, scene_keys = settings = saved_env_settings(saved)  # the physics and reward it was trained in
+    env_keys, scene_keys = saved_env_settings(saved)  # the physics and reward it was trained in
+    env_keys = {**env_keys, **env_overrides}
+    load_env_cfg(**env_keys)  # a bad --env key or value ends the run here, not as a skipped hand
+    settings = env_keys, scene_keys
     per_object, skipped, banks = {o: {} for o in objects}, {}, {}
     hands = resolve_hands(args.hands)
     for hand in hands:
@@ -107,6 +122,8 @@ def main(argv: list[str] | None = None) -> dict:
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
               "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys,
               **(ckpt.get("infos") or {}).get("overrides", {})}  # the training recipe, where the checkpoint has it
+    if env_overrides:
+        config["eval_env_overrides"] = env_overrides
     if banks:
         config["start_state_banks"], config["start_state_stages"] = banks, list(stages)
     if is_student:
