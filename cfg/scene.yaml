@@ -35,4 +35,6 @@ contact_solimp: [0.95, 0.99, 0.001, 0.5, 2.0]
 # MuJoCo Warp buffers, per world (see docs/scene.md).
 nconmax: 96
 njmax: 400
-stream_per_model: false             # CUDA only: one stream per hand model so the hands' kernels overlap (unmeasured)
+stream_per_model: false             # CUDA only: one stream per hand model so the hands' kernels overlap
+step_graph: false                   # CUDA only: the whole env step (actions, physics, reward, resets, observations)
+                                    # replayed from one CUDA graph instead of ~600 launches (crossdex.sim.step_graph)

@@ -100,7 +100,7 @@ def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: di
     config = {"steps": args.steps, "warmup": args.warmup, "nconmax": env.scene.nconmax, "njmax": env.scene.njmax,
               "timestep": env.scene.timestep, "cone": env.scene.cone, "solver_iterations": env.scene.solver_iterations,
               "ls_iterations": env.scene.ls_iterations, "stream_per_model": env.scene.stream_per_model,
-              "scene_overrides": scene}
+              "step_graph": env.scene.step_graph, "scene_overrides": scene}
     tag = variant_tag(scene)
     path = write_result("env_bench", f"{num_envs}envs" + (f"-{tag}" if tag else ""), metrics, config, device=args.device,
                         wall_s=env_time + physics_time, out_dir=args.results_dir)

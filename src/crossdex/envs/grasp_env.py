@@ -51,6 +51,7 @@ from crossdex.envs.start_states import ObjectBanks, load_start_states
 from crossdex.errors import ConfigError
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
+from crossdex.sim.step_graph import StepGraph
 from crossdex.utils.math import quat_apply, quat_conj, quat_mul
 
 NUM_ARM = 6
@@ -149,6 +150,8 @@ class GraspEnv(VecEnv):
                                                      for obj in cfg.objects]) for g in self.groups]
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
+        # scene.step_graph: every step after a few eager ones replays one CUDA graph (crossdex.sim.step_graph)
+        self.step_graph = StepGraph([g.sim for g in self.groups], self.gen) if self.scene.step_graph else None
 
     # ----------------------------------------------------------------------------------------- state
     def _rest_hand_pose(self, g: HandGroup) -> torch.Tensor:
@@ -190,7 +193,13 @@ class GraspEnv(VecEnv):
                 "palm_dist": (torch.cat(palm) - point).norm(dim=-1)}
 
     # ----------------------------------------------------------------------------------------- observations
-    def _observations(self) -> TensorDict:
+    def _resample_now(self) -> bool:
+        """Whether the student's point cloud is drawn anew at this step (every ``resample_points_every`` steps)."""
+        return self.points is not None and self.common_step % self.cfg.resample_points_every == 0
+
+    def _observations(self, resample: bool | None = None) -> TensorDict:
+        """The observation groups; ``resample``: draw the point cloud's points anew (default: if it is time)."""
+        resample = self._resample_now() if resample is None else resample
         s = self.state()
         arm = torch.cat([unscale_from_limits(s["arm_q"][self.slices[i]], g.arm_lo, g.arm_hi)
                          for i, g in enumerate(self.groups)])
@@ -207,7 +216,7 @@ class GraspEnv(VecEnv):
         clip = self.cfg.obs_clip
         groups = {"policy": torch.cat([arm, keypoints, obj_pos, obj_quat, self.actions, *extra], dim=-1)}
         if self.points is not None:
-            if self.common_step % self.cfg.resample_points_every == 0:
+            if resample:
                 self.point_ids.copy_(torch.randint(0, self.points.shape[1], self.point_ids.shape,
                                                    device=self.device, generator=self.gen))
             local = self.points[self.object_index[:, None], self.point_ids]  # (N, P, 3) object frame, scale 1
@@ -289,44 +298,56 @@ class GraspEnv(VecEnv):
 
     # ----------------------------------------------------------------------------------------- step
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        # Buffers are updated in place: rsl-rl steps under torch.inference_mode, resets may happen outside it.
+        # Buffers are updated in place: rsl-rl steps under torch.inference_mode, resets may happen outside it (and
+        # scene.step_graph replays a graph that refers to them by address).
         self.actions.copy_(actions.to(self.device, torch.float32).clamp(-1.0, 1.0))
+        self.common_step += 1
+        resample = self._resample_now()
         with torch.no_grad():
-            self._apply_actions(self.actions)
-            for g in self.groups:  # queued per model; with scene.stream_per_model the hands' kernels overlap
-                g.sim.step(join=False)
-            for g in self.groups:
-                g.sim.join()
-            buffer_log = self.buffers.update()
-            self.episode_length_buf += 1
-            self.common_step += 1
-            s = self.state()
-            height = s["height"]
-            xy_dist = (s["object_pos"][:, :2] - self.object_xy0).norm(dim=-1)
-            lift = lifted(height, s["tip_dist"], s["palm_dist"], xy_dist, self.cfg.reward)
-            near = near_object(s["tip_dist"], s["palm_dist"], self.cfg.reward)
-            success, hold_over = self._count_success(lift, near)
-            terms = reward_terms(s["tip_dist"], s["palm_dist"], height, xy_dist, success, self.cfg.reward)
-            fell = height < self.cfg.fall_height
-            terms["r_fall"] = fall_term(fell, self.cfg.reward)
-            reward = sum(terms.values())
-            time_out = self.episode_length_buf >= self.max_episode_length
-            exploded = self._exploded()
-            reward = torch.where(exploded, torch.zeros_like(reward), torch.nan_to_num(reward))
-            terminated = success | hold_over | fell | exploded
-            done = terminated | time_out
-            for k, v in terms.items():
-                self.episode_sums[k].add_(torch.nan_to_num(v))
-            fell = fell & ~exploded
-            self.episode_stats.add(done, success, fell, self.episode_length_buf, self.episode_sums)
-            log = {f"Reward/{k}": v.mean() for k, v in terms.items()}
-            log["Env/exploded"] = exploded.float().sum()
-            extras = {"time_outs": time_out & ~terminated,
-                      "log": {**log, **self.episode_stats.take(self.common_step), **buffer_log}}
-            extras["success"], extras["fell"] = success, fell
-            self._reset_where(done)
-            self._obs = self._observations()
-        return self._obs, reward, done, extras
+            if self.step_graph is None:
+                obs, reward, done, extras = self._step_on_device(resample)
+            else:  # the Python-level choices of the step are part of its graph's key
+                key = (resample, self.success_rule, self.success_steps, self.start_state_fraction)
+                obs, reward, done, extras = self.step_graph.run(key, lambda: self._step_on_device(resample))
+        extras["log"].update(self.episode_stats.take(self.common_step))  # a host sync every log_every steps
+        self._obs = obs
+        return obs, reward, done, extras
+
+    def _step_on_device(self, resample: bool) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """Everything a step does on the device, without host syncs: actions, physics, reward, termination,
+        resets and the next observations (what ``scene.step_graph`` captures)."""
+        self._apply_actions(self.actions)
+        for g in self.groups:  # queued per model; with scene.stream_per_model the hands' kernels overlap
+            g.sim.step(join=False)
+        for g in self.groups:
+            g.sim.join()
+        buffer_log = self.buffers.update()
+        self.episode_length_buf += 1
+        s = self.state()
+        height = s["height"]
+        xy_dist = (s["object_pos"][:, :2] - self.object_xy0).norm(dim=-1)
+        lift = lifted(height, s["tip_dist"], s["palm_dist"], xy_dist, self.cfg.reward)
+        near = near_object(s["tip_dist"], s["palm_dist"], self.cfg.reward)
+        success, hold_over = self._count_success(lift, near)
+        terms = reward_terms(s["tip_dist"], s["palm_dist"], height, xy_dist, success, self.cfg.reward)
+        fell = height < self.cfg.fall_height
+        terms["r_fall"] = fall_term(fell, self.cfg.reward)
+        reward = sum(terms.values())
+        time_out = self.episode_length_buf >= self.max_episode_length
+        exploded = self._exploded()
+        reward = torch.where(exploded, torch.zeros_like(reward), torch.nan_to_num(reward))
+        terminated = success | hold_over | fell | exploded
+        done = terminated | time_out
+        for k, v in terms.items():
+            self.episode_sums[k].add_(torch.nan_to_num(v))
+        fell = fell & ~exploded
+        self.episode_stats.add(done, success, fell, self.episode_length_buf, self.episode_sums)
+        log = {f"Reward/{k}": v.mean() for k, v in terms.items()}
+        log["Env/exploded"] = exploded.float().sum()
+        extras = {"time_outs": time_out & ~terminated, "log": {**log, **buffer_log}, "success": success,
+                  "fell": fell}
+        self._reset_where(done)
+        return self._observations(resample), reward, done, extras
 
     def _count_success(self, lift: torch.Tensor, near: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(success, hold over)`` per env after this step's ``lift`` (object in the goal band, hand near it) under

@@ -15,6 +15,9 @@ from crossdex.scene.config import load_scene_cfg
 # episode from the rest pose: start_state_fraction is a training curriculum; log_every is how often it reports).
 RUN_ENV_KEYS = ("num_envs", "hands", "objects", "device", "seed", "success_steps", "allow_standin_retarget",
                 "student_obs", "start_state_fraction", "start_state_stages", "log_every")
+# Scene settings of how fast a run goes on its device, not of the physics: a checkpoint does not keep them, so a run
+# trained with them on a GPU evaluates on the CPU and a resume may turn them on or off.
+RUN_SCENE_KEYS = ("stream_per_model", "step_graph")
 
 
 def plain_settings(cfg: Any) -> dict:
@@ -37,7 +40,8 @@ def env_infos(env) -> dict:
     return {"objects": list(cfg.objects), "hands": list(cfg.hands), "action_mode": cfg.action_mode,
             "num_eigengrasps": cfg.num_eigengrasps, "retarget_objective": cfg.retarget_objective,
             "obs_hand_dof": cfg.obs_hand_dof, "obs_embodiment_label": cfg.obs_embodiment_label,
-            "obs_mount_offset": cfg.obs_mount_offset, "env_cfg": env_cfg, "scene_cfg": plain_settings(env.scene)}
+            "obs_mount_offset": cfg.obs_mount_offset, "env_cfg": env_cfg,
+            "scene_cfg": {k: v for k, v in plain_settings(env.scene).items() if k not in RUN_SCENE_KEYS}}
 
 
 def checkpoint_env(ckpt: dict, path: str | os.PathLike) -> dict[str, Any]:
@@ -55,7 +59,8 @@ def saved_env_settings(saved: dict) -> tuple[dict, dict]:
     env_cfg = saved.get("env_cfg")
     if env_cfg is None:
         env_cfg = {k: v for k, v in saved.items() if k not in ("objects", "hands")}
-    return dict(env_cfg), dict(saved.get("scene_cfg") or {})
+    scene_cfg = {k: v for k, v in (saved.get("scene_cfg") or {}).items() if k not in RUN_SCENE_KEYS}
+    return dict(env_cfg), scene_cfg
 
 
 def settings_difference(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[str, object, object] | None:

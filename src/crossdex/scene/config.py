@@ -46,6 +46,7 @@ class SceneCfg:
     nconmax: int = 96
     njmax: int = 400
     stream_per_model: bool = False  # CUDA: each hand's model on its own stream, so their kernels overlap
+    step_graph: bool = False  # CUDA: the whole env step captured into one CUDA graph (crossdex.sim.step_graph)
 
     def __post_init__(self) -> None:
         for key, valid in (("integrator", INTEGRATORS), ("cone", CONES), ("hand_collision", HAND_COLLISIONS)):

@@ -9,6 +9,9 @@ let the env count such worlds and report how full the buffers got.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import mujoco
 import mujoco_warp as mjw
 import numpy as np
@@ -54,6 +57,7 @@ class WarpSim:
                                                                           self.data.nefc))
         self._graphs: dict[str, object] = {}
         self._stream = self._torch_stream = None
+        self._inline = False  # inside an outer capture (inline_kernels): kernels launch one by one
         if not self.wp_device.is_cpu:
             self._torch_stream = wp.stream_from_torch(shared_cuda_stream(self.wp_device.ordinal))
             # own_stream: this model's graphs run on a stream of their own, ordered after torch's work and joined
@@ -131,13 +135,28 @@ class WarpSim:
     def _kinematics(self) -> None:
         mjw.kinematics(self.model, self.data)
 
+    @contextmanager
+    def inline_kernels(self) -> Iterator["WarpSim"]:
+        """Inside, while torch captures a CUDA graph on its stream (``crossdex.sim.step_graph``): ``step`` and
+        ``kinematics`` launch their kernels one by one, each under an external Warp capture of its stream, instead
+        of launching this model's own graphs (which a capturing stream refuses)."""
+        self._inline = True
+        try:
+            yield self
+        finally:
+            self._inline = False
+
     def _run(self, name: str, fn, join: bool = True) -> None:
         with wp.ScopedDevice(self.wp_device):
             if self.wp_device.is_cpu:
                 fn()
                 return
             self._after_torch()
-            wp.capture_launch(self._graphs[name], stream=self._stream)
+            if self._inline:  # the stream is capturing (after _after_torch, an own stream too): tell Warp
+                with wp.ScopedStream(self._stream), wp.ScopedCapture(stream=self._stream, external=True):
+                    fn()
+            else:
+                wp.capture_launch(self._graphs[name], stream=self._stream)
             if join:
                 self.join()
 
