@@ -4,6 +4,7 @@ physics-only steps/s of the same worlds. One ``env_bench`` JSON per env count an
     python tools/bench_env.py --envs 8192,16384 --device cuda:0
     python tools/bench_env.py --envs 16 --device cpu --steps 20
     python tools/bench_env.py --envs 8192 --variant --variant substeps=2 --variant stream_per_model=true
+    python tools/bench_env.py --envs 8192 --object 025_mug --env arm_action=cartesian start_state_fraction=0.5
 
 Each ``--variant`` (scene overrides on top of ``--scene``; none: the defaults) is measured in the same process, so
 MuJoCo Warp compiles its kernels once for the whole comparison.
@@ -51,13 +52,15 @@ def sync(env: GraspEnv) -> None:
 def variant_tag(overrides: dict) -> str:
     """A file-name tag for scene overrides: ``substeps2-stream_per_modelTrue``, ``contact_solref0.02_1.0`` ('' for
     none); letters, digits and ``._-`` only, so the device tool brings the file back."""
-    tag = "-".join(f"{k}{v}" for k, v in overrides.items()).replace(" ", "").replace("[", "").replace("]", "")
-    return re.sub(r"[^A-Za-z0-9._-]", "_", tag)
+    def text(v: object) -> str:
+        return "_".join(text(x) for x in v) if isinstance(v, (list, tuple)) else str(v)
+
+    return re.sub(r"[^A-Za-z0-9._-]", "_", "-".join(f"{k}{text(v)}" for k, v in overrides.items()))
 
 
 def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: dict) -> dict:
     cfg = load_env_cfg(num_envs=num_envs, hands=args.hands.split(","), objects=objects, device=args.device,
-                       allow_standin_retarget=True, student_obs=args.student)
+                       allow_standin_retarget=True, student_obs=args.student, **args.env_overrides)
     env = GraspEnv(cfg, scene=load_scene_cfg(**scene))
     standin = [i for i, r in enumerate(env.retargeters) if type(r).__name__ == "StandInRetarget"]
     for i in standin:  # measure the cost of a real network even where none is trained yet
@@ -100,8 +103,8 @@ def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: di
     config = {"steps": args.steps, "warmup": args.warmup, "nconmax": env.scene.nconmax, "njmax": env.scene.njmax,
               "timestep": env.scene.timestep, "cone": env.scene.cone, "solver_iterations": env.scene.solver_iterations,
               "ls_iterations": env.scene.ls_iterations, "stream_per_model": env.scene.stream_per_model,
-              "step_graph": env.scene.step_graph, "scene_overrides": scene}
-    tag = variant_tag(scene)
+              "step_graph": env.scene.step_graph, "scene_overrides": scene, "env_overrides": args.env_overrides}
+    tag = variant_tag({**args.env_overrides, **scene})
     path = write_result("env_bench", f"{num_envs}envs" + (f"-{tag}" if tag else ""), metrics, config, device=args.device,
                         wall_s=env_time + physics_time, out_dir=args.results_dir)
     print(metrics, "->", path, flush=True)
@@ -121,12 +124,16 @@ def main() -> None:
     p.add_argument("--results-dir", type=Path, default=None, help="where the env_bench JSON goes (docs/results)")
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides for every measurement, e.g. substeps=2 ls_iterations=20")
+    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/env.yaml overrides for every measurement, e.g. arm_action=cartesian (a training recipe)")
     p.add_argument("--variant", nargs="*", action="append", default=None, metavar="KEY=VALUE",
                    help="one more setting to compare (scene overrides on top of --scene); repeat it")
     args = p.parse_args()
     try:
         objects = resolve_scene_objects(args.object)
         base = parse_overrides(args.scene, "--scene")
+        args.env_overrides = parse_overrides(args.env, "--env")
+        load_env_cfg(**args.env_overrides)
         variants = [{**base, **parse_overrides(v, "--variant")} for v in (args.variant or [[]])]
         for v in variants:
             load_scene_cfg(**v)  # a bad key or value fails here, before any kernel compiles
