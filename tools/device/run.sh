@@ -3,6 +3,7 @@
 # usage: [HARD=s] [ENVS=n] [TAG=name] [CKPT_IN=model_N.pt] bash tools/device/run.sh teacher OBJ MINUTES [fresh|resume]
 #          [EVAL_HANDS] [args]
 #        bash tools/device/run.sh bench [bench_env args...]
+#        bash tools/device/run.sh check [check_step_graph args...]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
 # ~/runs/OBJ[-TAG]; results, events and log in $OUT/run-OBJ[-TAG].tgz, the newest checkpoint split into 15 MB parts
 # in $OUT/ckpt[-TAG]. Two runs with different TAGs can share the GPU (an A/B): each gets its own warp kernel cache.
@@ -13,12 +14,13 @@ export CROSSDEX_ASSETS=$D/assets CROSSDEX_REFERENCE=$D/reference CROSSDEX_CACHE=
 mkdir -p $HOME/cache && cp -rn $D/cache/. $HOME/cache/
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
 mode=$1; shift
-if [ "$mode" = bench ]; then
-  # line by line into $OUT/bench.log (appended: several benches in one call), so a call cut short still brings
-  # back what was measured
-  python3 -u tools/bench_env.py --results-dir $OUT/results "$@" 2>&1 | grep --line-buffered -v Warning \
-    | tee -a $OUT/bench.log | tail -40
-  exit 0
+if [ "$mode" = bench ] || [ "$mode" = check ]; then
+  # line by line into $OUT/<mode>.log (appended: several runs in one call), so a call cut short still brings back
+  # what was measured; check: tools/check_step_graph.py (the CUDA-graph step against the eager one)
+  tool=tools/bench_env.py; [ "$mode" = check ] && tool=tools/check_step_graph.py
+  python3 -u $tool --results-dir $OUT/results "$@" 2>&1 | grep --line-buffered -v Warning \
+    | tee -a $OUT/$mode.log | tail -40
+  exit "${PIPESTATUS[0]}"
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#
 NAME=$OBJ${TAG:+-$TAG}; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR
