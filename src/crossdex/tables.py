@@ -479,8 +479,8 @@ class Tabulator:
             left = [r for r in rs if id(r) not in self.matched]
             if not left:
                 continue
-            why = ("setup in no table (another method, knob combination, success rule or evaluation settings)" if kind in TABULATED
-                   else "kind not tabulated")
+            why = ("setup in no table (another method, knob combination, success rule or evaluation settings)"
+                   if kind in TABULATED else "kind not tabulated")
             t.rows.append([kind, str(len(left)), max(left, key=lambda r: r.date).path.name, why])
         t.rows += [["unreadable", "1", name, reason] for name, reason in sorted(skipped.items())]
         return t
