@@ -100,6 +100,8 @@ def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: di
         "buffer_overflow_world_steps": int(overflow),
         "buffers": env.buffers.report(),  # peak usage under random actions (grasps make more contacts)
     }
+    if env.step_graph is not None:  # scene step_graph: how many graphs were replayed, or why none could be
+        metrics["step_graphs"], metrics["step_graph_failed"] = env.step_graph.num_graphs, env.step_graph.failed
     config = {"steps": args.steps, "warmup": args.warmup, "nconmax": env.scene.nconmax, "njmax": env.scene.njmax,
               "timestep": env.scene.timestep, "cone": env.scene.cone, "solver_iterations": env.scene.solver_iterations,
               "ls_iterations": env.scene.ls_iterations, "stream_per_model": env.scene.stream_per_model,

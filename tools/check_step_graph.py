@@ -25,17 +25,19 @@ from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
 
 
-def run(env: GraspEnv, actions: torch.Tensor) -> tuple[list[dict[str, torch.Tensor]], float]:
-    """Per step the policy observation, reward and done of every env (copied), and the seconds per step."""
+def run(env: GraspEnv, actions: torch.Tensor, untimed: int) -> tuple[list[dict[str, torch.Tensor]], float]:
+    """Per step the policy observation, reward and done of every env (copied), and the seconds per step of the
+    steps after the first ``untimed`` (warm-up and capture)."""
     out = []
-    torch.cuda.synchronize(env.device)
-    t0 = time.perf_counter()
     with torch.no_grad():
-        for a in actions:
+        for t, a in enumerate(actions):
+            if t == untimed:
+                torch.cuda.synchronize(env.device)
+                t0 = time.perf_counter()
             obs, reward, done, _ = env.step(a)
             out.append({"obs": obs["policy"].clone(), "reward": reward.clone(), "done": done.clone()})
     torch.cuda.synchronize(env.device)
-    return out, (time.perf_counter() - t0) / len(actions)
+    return out, (time.perf_counter() - t0) / (len(actions) - untimed)
 
 
 def main() -> None:
@@ -43,7 +45,7 @@ def main() -> None:
     p.add_argument("--envs", type=int, default=1024)
     p.add_argument("--hands", default="shadow,allegro,svh,ability")
     p.add_argument("--object", default="025_mug")
-    p.add_argument("--steps", type=int, default=64)
+    p.add_argument("--steps", type=int, default=64, help="steps compared; the second half is also timed")
     p.add_argument("--episode-length", type=int, default=20)
     p.add_argument("--device", default="cuda:0")
     p.add_argument("--tol", type=float, default=1e-3)
@@ -62,25 +64,29 @@ def main() -> None:
         p.error(str(exc))
     if not args.device.startswith("cuda"):
         p.error(f"--device {args.device}: the check needs a CUDA device")
+    if args.steps < 2 * (args.strict_steps + 4):
+        p.error(f"--steps {args.steps}: give at least {2 * (args.strict_steps + 4)} (warm-up, capture and "
+                f"--strict-steps {args.strict_steps} in the first half, timing in the second)")
     t_start = time.time()
-    actions, results, timing, graphs, warmup = None, [], [], 0, 0
+    actions, results, timing, graphs, warmup, failed = None, [], [], 0, 0, None
     for scene in scenes:
         env = GraspEnv(cfg, scene=scene)
         if actions is None:  # the same random actions for both
             gen = torch.Generator(device=args.device).manual_seed(123)
             actions = torch.rand(args.steps, args.envs, env.num_actions, device=args.device, generator=gen) * 2 - 1
-        steps, seconds = run(env, actions)
+        steps, seconds = run(env, actions, args.steps // 2)
         results.append(steps)
         timing.append(seconds)
         if env.step_graph is not None:
-            graphs, warmup = env.step_graph.num_graphs, env.step_graph.warmup
+            graphs, warmup, failed = env.step_graph.num_graphs, env.step_graph.warmup, env.step_graph.failed
         env.close()
     diffs = [max((a[k].float() - b[k].float()).abs().max().item() for k in ("obs", "reward", "done"))
              for a, b in zip(*results)]
     strict = diffs[warmup:warmup + args.strict_steps]
-    ok = bool(strict) and max(strict) <= args.tol
+    ok = failed is None and bool(strict) and max(strict) <= args.tol
     metrics = {"envs": args.envs, "hands": args.hands.split(","), "object": args.object, "steps": args.steps,
-               "eager_warmup_steps": warmup, "graphs": graphs, "max_diff_per_step": [round(d, 6) for d in diffs],
+               "eager_warmup_steps": warmup, "graphs": graphs, "capture_failed": failed,
+               "max_diff_per_step": [round(d, 6) for d in diffs],
                "max_diff_strict": max(strict) if strict else None, "tol": args.tol, "passed": ok,
                "eager_env_steps_per_s": round(args.envs / timing[0], 1),
                "graph_env_steps_per_s": round(args.envs / timing[1], 1)}
@@ -90,7 +96,8 @@ def main() -> None:
                         out_dir=args.results_dir)
     print(metrics, "->", path, flush=True)
     if not ok:
-        raise SystemExit(f"error: graph and eager steps differ by {max(strict) if strict else 'n/a'} > {args.tol}")
+        why = failed or f"graph and eager steps differ by {max(strict) if strict else 'n/a'} > {args.tol}"
+        raise SystemExit(f"error: {why}")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,9 @@ Torch captures the step on the env's stream; each model's Warp kernels run inlin
 for its conditional solver loop and temporary allocations). One graph per ``key``: the Python-level choices a step
 makes (e.g. whether the point cloud is resampled, the success rule an evaluation set) are baked into its graph.
 The env's buffers are written in place, so they stay at the addresses the graph refers to; what a step returns is
-the graph's own output memory, which the next replay overwrites, so :meth:`StepGraph.run` hands out copies.
+the graph's own output memory, which the next replay overwrites, so :meth:`StepGraph.run` hands out copies. A capture
+that fails (an op that cannot be captured) is reported once, kept in :attr:`StepGraph.failed`, and the env goes on
+stepping eagerly, so a training run does not end on it.
 """
 
 from __future__ import annotations
@@ -49,15 +51,22 @@ class StepGraph:
         self._graphs: dict[Hashable, torch.cuda.CUDAGraph] = {}
         self._outputs: dict[Hashable, Any] = {}
         self.calls = 0
+        self.failed: str | None = None  # why a capture failed; from then on every step runs eagerly
 
     def run(self, key: Hashable, fn: Callable[[], Any]) -> Any:
-        """``fn()``'s result: computed eagerly while warming up, else by the replay of ``key``'s graph (captured on
-        first use) and copied."""
+        """``fn()``'s result: computed eagerly while warming up (or after a failed capture), else by the replay of
+        ``key``'s graph (captured on first use) and copied."""
         self.calls += 1
-        if self.calls <= self.warmup:
+        if self.calls <= self.warmup or self.failed is not None:
             return fn()
         if key not in self._graphs:
-            self._capture(key, fn)
+            try:
+                self._capture(key, fn)
+            except Exception as exc:  # noqa: BLE001 - any capture failure: say so once and go on eagerly
+                self.failed = f"{type(exc).__name__}: {(str(exc).splitlines() or [''])[0][:300]}"
+                print(f"step_graph: capture failed ({self.failed}); the env steps eagerly from now on", flush=True)
+                torch.cuda.synchronize(self.sims[0].torch_device)
+                return fn()
         self._graphs[key].replay()
         return copy_tree(self._outputs[key])
 
