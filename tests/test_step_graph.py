@@ -8,7 +8,7 @@ from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import ConfigError
 from crossdex.rl.env_settings import env_infos, saved_env_settings
 from crossdex.scene.config import load_scene_cfg
-from crossdex.sim.step_graph import copy_tree
+from crossdex.sim.step_graph import StepGraph, copy_tree
 
 
 def test_copy_tree_clones_every_tensor_and_keeps_the_structure():
@@ -38,3 +38,57 @@ def test_step_graph_is_a_scene_setting_a_checkpoint_does_not_keep():
     assert "step_graph" not in infos["scene_cfg"] and "stream_per_model" not in infos["scene_cfg"]
     old = {**infos, "scene_cfg": {**infos["scene_cfg"], "stream_per_model": True, "step_graph": True}}
     assert "step_graph" not in saved_env_settings(old)[1]
+
+
+class _Replayed:
+    """Stands in for a captured CUDA graph: replaying it runs the captured function again."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def replay(self):
+        self.fn()
+
+
+def _cpu_step_graph(monkeypatch, fail: bool = False) -> StepGraph:
+    """A StepGraph whose capture is replaced (no CUDA here): what run() does around the capture is what is tested."""
+    graph = StepGraph.__new__(StepGraph)
+    graph.sims, graph.generator, graph.warmup = [], None, 2
+    graph._graphs, graph._outputs, graph.calls, graph.failed = {}, {}, 0, None
+    captured = []
+
+    def capture(key, fn):
+        if fail:
+            raise RuntimeError("operation not permitted when stream is capturing\nmore")
+        captured.append(key)
+        graph._outputs[key] = fn()  # during a real capture nothing runs; the counter below shows the runs
+        graph._graphs[key] = _Replayed(fn)
+
+    monkeypatch.setattr(graph, "_capture", capture)
+    graph.captured = captured
+    return graph
+
+
+def test_step_graph_warms_up_captures_once_per_key_and_hands_out_copies(monkeypatch):
+    graph = _cpu_step_graph(monkeypatch)
+    out = torch.zeros(())
+
+    def step():
+        out.add_(1.0)
+        return {"value": out}
+
+    results = [graph.run("a", step) for _ in range(4)] + [graph.run("b", step)]
+    assert graph.captured == ["a", "b"] and graph.num_graphs == 2
+    assert results[0]["value"] is out  # warm-up: the eager result itself
+    assert results[2]["value"] is not out  # a replay: a copy, which later steps do not change
+    assert [float(r["value"]) for r in results[2:]] == [4.0, 5.0, 7.0]
+
+
+def test_a_failed_capture_is_reported_and_the_steps_go_on_eagerly(monkeypatch, capsys):
+    graph = _cpu_step_graph(monkeypatch, fail=True)
+    calls = []
+    for _ in range(4):
+        graph.run("a", lambda: calls.append(1))
+    assert len(calls) == 4 and graph.num_graphs == 0
+    assert graph.failed == "RuntimeError: operation not permitted when stream is capturing"
+    assert capsys.readouterr().out.count("step_graph: capture failed") == 1

@@ -65,7 +65,6 @@ class StepGraph:
             except Exception as exc:  # noqa: BLE001 - any capture failure: say so once and go on eagerly
                 self.failed = f"{type(exc).__name__}: {(str(exc).splitlines() or [''])[0][:300]}"
                 print(f"step_graph: capture failed ({self.failed}); the env steps eagerly from now on", flush=True)
-                torch.cuda.synchronize(self.sims[0].torch_device)
                 return fn()
         self._graphs[key].replay()
         return copy_tree(self._outputs[key])
