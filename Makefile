@@ -60,7 +60,7 @@ TEACHER_PY = $(if $(filter-out 1,$(GPUS)),NCCL_NVLS_ENABLE=0 $(BIN)/python -m to
 
 teacher: $(STAMP)
 	$(TEACHER_PY) -m crossdex.rl.train_teacher --object $(OBJ) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \
-		--device $(DEVICE) $(if $(RESUME),--resume,)
+		--device $(DEVICE) $(if $(RESUME),--resume,) $(if $(RECIPE),--recipe $(RECIPE),)
 
 distill: $(STAMP)
 	$(BIN)/python -m crossdex.rl.train_student --objects $(OBJS) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \

@@ -238,6 +238,35 @@ def test_unknown_eval_rule_is_refused_before_training(capsys):
     assert "success_rule 'forced' is not one of consecutive, cumulative, forced_lift" in capsys.readouterr().err
 
 
+def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
+    from crossdex.rl.config import load_recipe, recipe_names
+    from crossdex.rl.train_teacher import parse_args
+
+    assert "grasp-curriculum" in recipe_names()
+    recipe = load_recipe("grasp-curriculum")
+    assert recipe["env"]["arm_action"] == "cartesian" and recipe["scene"] == {} and recipe["ppo"] == {}
+    args = parse_args([*ARGS, "--recipe", "grasp-curriculum", "--env", "start_state_fraction=0.25",
+                       "--scene", "substeps=2", "contact_solref=[0.02,1.0]"])
+    assert args.env["start_state_fraction"] == 0.25 and args.env["arm_rest_pose"] == [0.0, 0.0, 0.8, 0.0, 0.0, 0.0]
+    assert args.scene == {"substeps": 2, "contact_solref": [0.02, 1.0]} and args.recipe == "grasp-curriculum"
+    with pytest.raises(SystemExit):
+        parse_args([*ARGS, "--recipe", "grasp-curiculum"])
+    assert "unknown recipe 'grasp-curiculum'; valid: grasp-curriculum" in capsys.readouterr().err
+
+
+def test_a_recipe_file_with_a_bad_section_is_refused(tmp_path, monkeypatch):
+    from crossdex.rl import config
+
+    (tmp_path / "recipes").mkdir()
+    (tmp_path / "recipes" / "odd.yaml").write_text("env: {}\nppo_overrides: {}\n")
+    (tmp_path / "recipes" / "flat.yaml").write_text("env: [1, 2]\n")
+    monkeypatch.setattr(config, "CFG_DIR", tmp_path)
+    with pytest.raises(ConfigError, match="unknown section 'ppo_overrides'; valid: env, scene, ppo"):
+        config.load_recipe("odd")
+    with pytest.raises(ConfigError, match="env must be a mapping of overrides"):
+        config.load_recipe("flat")
+
+
 def test_arm_init_std_starts_only_the_arm_actions_at_their_own_noise(tmp_path):
     out = main([*ARGS, "--iters", "1", "--run-dir", str(tmp_path / "run"), "--results-dir", str(tmp_path / "res"),
                 "--no-record", "--ppo", "runner.arm_init_std=0.1"])

@@ -41,3 +41,31 @@ def load_train_cfg(num_envs: int, name: str = "ppo.yaml", overrides: dict[str, A
     samples = num_envs * int(cfg["num_steps_per_env"])
     cfg["algorithm"]["num_mini_batches"] = max(1, samples // int(data["minibatch_size"]))
     return cfg
+
+
+RECIPE_SECTIONS = ("env", "scene", "ppo")
+
+
+def recipe_names() -> list[str]:
+    """The training recipes in ``cfg/recipes/`` (file names without ``.yaml``)."""
+    return sorted(p.stem for p in (CFG_DIR / "recipes").glob("*.yaml"))
+
+
+def load_recipe(name: str) -> dict[str, dict[str, Any]]:
+    """``cfg/recipes/<name>.yaml``: ``{"env": ..., "scene": ..., "ppo": ...}`` overrides (each a mapping, possibly
+    empty) of a training recipe that is not the paper's; an unknown name or section raises :class:`ConfigError`."""
+    path = CFG_DIR / "recipes" / f"{name}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"unknown recipe {name!r}; valid: {', '.join(recipe_names()) or 'none'} (cfg/recipes/)")
+    data = read_yaml(path)
+    unknown = sorted(set(data) - set(RECIPE_SECTIONS))
+    if unknown:
+        raise ConfigError(f"cfg/recipes/{name}.yaml: unknown section {unknown[0]!r}; valid: "
+                          f"{', '.join(RECIPE_SECTIONS)}")
+    out = {}
+    for section in RECIPE_SECTIONS:
+        value = data.get(section) or {}
+        if not isinstance(value, dict):
+            raise ConfigError(f"cfg/recipes/{name}.yaml: {section} must be a mapping of overrides, not {value!r}")
+        out[section] = dict(value)
+    return out

@@ -29,7 +29,7 @@ from crossdex.results import write_result
 from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
 from crossdex.rl.checkpoint import newest_checkpoint
-from crossdex.rl.config import load_train_cfg
+from crossdex.rl.config import load_recipe, load_train_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_outcomes
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
@@ -66,6 +66,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--action-mode", default="eigengrasp", choices=["eigengrasp", "raw"],
                    help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
+    p.add_argument("--recipe", default=None,
+                   help="a training recipe of cfg/recipes/ (its env, scene and ppo overrides; the command line's win)")
     p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml overrides, e.g. action_moving_average=0.2 mass_range=[0.5,1.5]")
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
@@ -87,6 +89,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             check_success_rule(rule)
         args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
         args.ppo = parse_overrides(args.ppo, "--ppo")
+        if args.recipe is not None:
+            recipe = load_recipe(args.recipe)
+            args.env, args.scene = {**recipe["env"], **args.env}, {**recipe["scene"], **args.scene}
+            args.ppo = {**recipe["ppo"], **args.ppo}
+        load_env_cfg(**args.env)  # a bad key fails here too
         load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
     except ConfigError as exc:
         p.error(str(exc))  # one usage line, exit status 2
@@ -217,7 +224,8 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         train_cfg["save_interval"] = args.save_interval
     # Ranks other than 0 get no log dir: rsl-rl gives them no writer, so they write no logs and no checkpoints.
     runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
-    runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo}
+    runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
+                            "recipe": args.recipe}
     if args.resume:
         ckpt = resume_checkpoint(run_dir)
         infos = runner.load(str(ckpt), map_location=args.device) or {}
