@@ -14,8 +14,8 @@
 #          brought back) are unpacked into ~/warpcache first; without them the kernels compile (380-400 s for the mug
 #          scene on an H200, 2026-12-20); tools/device/pack_kernels.sh, in a call of its own after this one, brings
 #          the compiled cache back (it does not fit beside the checkpoint: $OUT returns 64 MiB in all)
-# e.g. LIMIT=580 BENCH=150 bash tools/device/session.sh --env "reward={fall_penalty: 10.0}" start_state_fraction=0.5 \
-#        arm_action=cartesian
+# e.g. LIMIT=580 BENCH=150 bash tools/device/session.sh --recipe grasp-curriculum --eval-rules forced_lift
+#      LIMIT=580 BENCH=150 bash tools/device/session.sh --env "reward={fall_penalty: 10.0}" start_state_fraction=0.5
 set -uo pipefail
 t0=$(date +%s)
 elapsed() { echo $(( $(date +%s) - t0 )); }
