@@ -93,7 +93,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             recipe = load_recipe(args.recipe)
             args.env, args.scene = {**recipe["env"], **args.env}, {**recipe["scene"], **args.scene}
             args.ppo = {**recipe["ppo"], **args.ppo}
-        load_env_cfg(**args.env)  # a bad key fails here too
         load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
     except ConfigError as exc:
         p.error(str(exc))  # one usage line, exit status 2
