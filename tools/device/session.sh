@@ -5,7 +5,7 @@
 # usage: LIMIT=580 BENCH=150 [OBJ=025_mug] [CKPT_IN=~/ckpt-in/model_N.pt] [CHECK=1]
 #          bash tools/device/session.sh [train args]
 #   LIMIT  seconds this call may use in all (a little under the call's limit and the session's device time left)
-#   BENCH  seconds kept for the benchmarks at the end (0: none unless the teacher leaves time); the default-scene
+#   BENCH  seconds kept for the benchmarks at the end (0: none); the default-scene
 #          bench at 8192 and 16384 envs first, then, time allowing, the variants at 8192 and the student group over
 #          the five ablation objects at 8192 and 16384 (bench JSONs and log in $OUT/bench.tgz)
 #   CHECK=1: first tools/check_step_graph.py (1024 envs) and the bench of scene step_graph at 8192 envs (against the
@@ -59,7 +59,7 @@ if [ "$H" -gt 240 ]; then
 else
   echo "no teacher: $H s left"
 fi
-if [ "$(left "$LIMIT")" -gt 60 ]; then
+if [ "${BENCH:-0}" -gt 0 ] && [ "$(left "$LIMIT")" -gt 60 ]; then
   mkdir -p $OUT/results  # a bench cut off before its first JSON still leaves its log in the archive
   timeout "$(left "$LIMIT")" "${bench[@]}" --envs 8192,16384
   if [ "$(left "$LIMIT")" -gt 40 ]; then
