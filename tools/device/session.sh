@@ -48,8 +48,9 @@ if [ "${CHECK:-0}" = 1 ]; then  # the CUDA-graph step first (docs/environment.md
   fi
   echo "check done: $(elapsed) s"
 fi
-# the teacher first: on a fresh machine the mug scene's kernels take some 180 s to compile (2026-12-20, H200), which
-# left a 240 s benchmark that went first without one figure; after the teacher they are cached and the bench measures
+# the teacher before the benchmarks (after the check, with CHECK=1): on a fresh machine the mug scene's kernels take
+# some 400 s to compile (2026-12-20, H200), which left a 240 s benchmark that went first without one figure; after the
+# teacher they are cached and the bench measures
 H=$(( $(left "$LIMIT") - ${BENCH:-0} ))
 if [ "$H" -gt 240 ]; then
   M=$(python3 -c "import sys; print(round((int(sys.argv[1]) - 150) / 60, 2))" "$H")
