@@ -162,3 +162,20 @@ def test_missing_retarget_net_is_trained_first(monkeypatch, tmp_path):
     monkeypatch.setattr(retarget_cli, "main", lambda argv: 2)
     with pytest.raises(CrossDexError, match="retarget network of leap failed"):
         ensure_retarget_net("leap", settings, allow_standin=False)
+
+
+def test_env_overrides_change_the_finetuning_env_and_are_recorded(teacher, tmp_path):
+    """``--env`` replaces a pretrained setting (a bent-elbow rest pose): the env, the result and the checkpoint
+    have it; a run key or an unknown key is refused."""
+    root, ckpt = teacher
+    bent = [0.0, 0.0, 0.8, 0.0, 0.0, 0.0]
+    out = finetune([*FINETUNE, "--from", str(ckpt), "--iters", "1", "--run-dir", str(tmp_path / "bent"),
+                    "--results-dir", str(tmp_path / "res"), "--env", "arm_rest_pose=[0,0,0.8,0,0,0]"])
+    config = json.loads(out["result_path"].read_text())["config"]
+    assert config["finetune_env_overrides"] == {"arm_rest_pose": bent} and config["arm_rest_pose"] == bent
+    saved = load_checkpoint(latest_checkpoint(tmp_path / "bent"))["infos"]["env"]["env_cfg"]
+    assert saved["arm_rest_pose"] == bent
+    with pytest.raises(SystemExit):  # a setting of the run itself: one usage line
+        finetune([*FINETUNE, "--from", str(ckpt), "--env", "num_envs=4"])
+    with pytest.raises(ConfigError, match="unknown key 'arm_rest'"):
+        finetune([*FINETUNE, "--from", str(ckpt), "--run-dir", str(tmp_path / "x"), "--env", "arm_rest=[0]"])

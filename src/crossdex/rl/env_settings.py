@@ -6,8 +6,9 @@ import dataclasses
 import os
 from typing import Any
 
+from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import CrossDexError
+from crossdex.errors import ConfigError, CrossDexError
 from crossdex.scene.config import load_scene_cfg
 
 
@@ -18,6 +19,16 @@ RUN_ENV_KEYS = ("num_envs", "hands", "objects", "device", "seed", "success_steps
 # Scene settings of how fast a run goes on its device, not of the physics: a checkpoint does not keep them, so a run
 # trained with them on a GPU evaluates on the CPU and a resume may turn them on or off.
 RUN_SCENE_KEYS = ("stream_per_model", "step_graph")
+
+
+def env_overrides_option(items: list[str], run_flags: str) -> dict[str, Any]:
+    """``--env KEY=VALUE`` items of a run on a pretrained policy (evaluation, finetuning): settings that replace the
+    checkpoint's. A key of ``RUN_ENV_KEYS`` is refused (the run has a flag of its own for it, ``run_flags``)."""
+    overrides = parse_overrides(items, "--env")
+    run_keys = sorted(overrides.keys() & set(RUN_ENV_KEYS))
+    if run_keys:
+        raise ConfigError(f"--env {run_keys[0]}: a setting of the run itself; use {run_flags}")
+    return overrides
 
 
 def plain_settings(cfg: Any) -> dict:

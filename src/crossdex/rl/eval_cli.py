@@ -20,7 +20,6 @@ from pathlib import Path
 
 import torch
 
-from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.config import SUCCESS_RULES
 from crossdex.envs.start_states import bank_summary, start_stages_option
@@ -32,7 +31,7 @@ from crossdex.rl.checkpoint import checkpoint_run_id, load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
-from crossdex.rl.env_settings import RUN_ENV_KEYS, checkpoint_env, env_from_settings, saved_env_settings
+from crossdex.rl.env_settings import checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 
 
@@ -69,13 +68,10 @@ def main(argv: list[str] | None = None) -> dict:
     args = p.parse_args(argv)
     try:
         stages = start_stages_option(args.start_stages, args.from_start_states)
-        env_overrides = parse_overrides(args.env, "--env")
+        env_overrides = env_overrides_option(args.env, "--hands, --object, --envs-per-hand, --seed, "
+                                                       "--from-start-states or --start-stages")
     except (ValueError, CrossDexError) as exc:
         p.error(str(exc))
-    run_keys = sorted(env_overrides.keys() & set(RUN_ENV_KEYS))
-    if run_keys:
-        p.error(f"--env {run_keys[0]}: a setting of the evaluation itself; use --hands, --object, --envs-per-hand, "
-                "--seed, --from-start-states or --start-stages")
     t0 = time.time()
     ckpt = load_checkpoint(args.ckpt, map_location=args.device)
     saved = checkpoint_env(ckpt, args.ckpt)

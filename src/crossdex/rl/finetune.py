@@ -11,6 +11,9 @@ actor (:mod:`crossdex.rl.kl_ppo`); checkpoints (atomic, ``model_<iter>.pt``) kee
 with the same anchor. A missing retarget network of the hand is trained first (``crossdex.retarget.cli``) unless
 ``--allow-standin-retarget``. Ends with a deterministic 30-step-criterion evaluation and a ``finetune_eval`` JSON.
 
+``--env KEY=VALUE`` replaces settings of the pretrained env for training and evaluation (e.g. a bent-elbow
+``arm_rest_pose``); the result records them (``config.finetune_env_overrides``) and the checkpoints keep them.
+
 ``--start-state-fraction`` starts a share of the training resets from the hand's captured states
 and ``--eval-from-start-states`` evaluates from captured grasps (a ``grasp_start_eval`` JSON, kept out of tables):
 :mod:`crossdex.rl.start_state_args`.
@@ -36,7 +39,7 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
-from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
+from crossdex.rl.env_settings import checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
@@ -93,10 +96,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes in the final evaluation")
     p.add_argument("--eval-envs", type=int, default=None, help="envs for evaluation (default: the training env)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
+    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="cfg/env.yaml settings that replace the pretrained policy's, e.g. arm_rest_pose=[0,0,0.8,0,0,0]")
     add_start_state_args(p)
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
     parse_start_state_args(p, args)
+    try:
+        args.env = env_overrides_option(args.env, "--hand, --object, --envs, --seed or --start-state-fraction")
+    except CrossDexError as exc:
+        p.error(str(exc))
     return args
 
 
@@ -214,7 +223,10 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
     objects = resolve_objects_arg(args.object, saved_env)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "finetune" / run_tag(args.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
-    return Plan(method, kl_coef, objects, *env_settings(saved_env), run_dir, pre, hands)
+    settings, scene_settings = env_settings(saved_env)
+    settings = {**settings, **args.env}
+    load_env_cfg(**settings)  # a bad --env key or value fails before anything is built
+    return Plan(method, kl_coef, objects, settings, scene_settings, run_dir, pre, hands)
 
 
 def make_env(args: argparse.Namespace, p: Plan, num_envs: int, evaluation: bool = False,
@@ -269,6 +281,7 @@ def main(argv: list[str] | None = None) -> dict:
               "load_critic": fcfg.load_critic and p.from_pretrained, "resumed": args.resume, **p.settings,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective,
               "mount_noise_std": env.cfg.mount_noise_std, **start_state_config(args),
+              **({"finetune_env_overrides": args.env} if args.env else {}),
               "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
     kind, what = result_name(args, "finetune_eval", run_tag(args.hand, p.method, p.objects), "finetune")
     path = write_result(kind, what, metrics, config,
