@@ -8,6 +8,7 @@
 #   BENCH  seconds kept for the benchmarks at the end (0: none); the default-scene
 #          bench at 8192 and 16384 envs first, then, time allowing, the variants at 8192 and the student group over
 #          the five ablation objects at 8192 and 16384 (bench JSONs and log in $OUT/bench.tgz)
+#   TEACHER=0: no teacher (a call that only checks and benchmarks)
 #   CHECK=1: first tools/check_step_graph.py (1024 envs) and the bench of scene step_graph at 8192 envs (against the
 #          default in the same process), before the teacher (which gets what is left)
 #   the teacher (train hands evaluated, 128 episodes, no recording) gets LIMIT - BENCH if that is over 240 s: fresh,
@@ -52,13 +53,13 @@ fi
 # some 400 s to compile (2026-12-20, H200), which left a 240 s benchmark that went first without one figure; after the
 # teacher they are cached and the bench measures
 H=$(( $(left "$LIMIT") - ${BENCH:-0} ))
-if [ "$H" -gt 240 ]; then
+if [ "$H" -gt 240 ] && [ "${TEACHER:-1}" = 1 ]; then
   M=$(python3 -c "import sys; print(round((int(sys.argv[1]) - 150) / 60, 2))" "$H")
   mode=fresh; [ -n "${CKPT_IN:-}" ] && mode=resume
   echo "teacher ($mode): HARD=$H s, $M min of training"
   HARD=$H bash tools/device/run.sh teacher "${OBJ:-025_mug}" "$M" $mode train --eval-episodes 128 --no-record "$@"
 else
-  echo "no teacher: $H s left"
+  echo "no teacher: $H s left, TEACHER=${TEACHER:-1}"
 fi
 if [ "${BENCH:-0}" -gt 0 ] && [ "$(left "$LIMIT")" -gt 60 ]; then
   mkdir -p $OUT/results  # a bench cut off before its first JSON still leaves its log in the archive
