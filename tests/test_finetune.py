@@ -166,15 +166,18 @@ def test_missing_retarget_net_is_trained_first(monkeypatch, tmp_path):
 
 def test_env_overrides_change_the_finetuning_env_and_are_recorded(teacher, tmp_path):
     """``--env`` replaces a pretrained setting (a bent-elbow rest pose): the env, the result and the checkpoint
-    have it; a run key or an unknown key is refused."""
+    have it, and the run's recipe adds it to the teacher's; a run key or an unknown key is refused."""
     root, ckpt = teacher
     bent = [0.0, 0.0, 0.8, 0.0, 0.0, 0.0]
     out = finetune([*FINETUNE, "--from", str(ckpt), "--iters", "1", "--run-dir", str(tmp_path / "bent"),
                     "--results-dir", str(tmp_path / "res"), "--env", "arm_rest_pose=[0,0,0.8,0,0,0]"])
     config = json.loads(out["result_path"].read_text())["config"]
     assert config["finetune_env_overrides"] == {"arm_rest_pose": bent} and config["arm_rest_pose"] == bent
-    saved = load_checkpoint(latest_checkpoint(tmp_path / "bent"))["infos"]["env"]["env_cfg"]
-    assert saved["arm_rest_pose"] == bent
+    # the recipe: the teacher's own --env with this run's on top, in the result and in the checkpoints
+    assert config["env_overrides"] == {"episode_length": 40, "arm_rest_pose": bent}
+    infos = load_checkpoint(latest_checkpoint(tmp_path / "bent"))["infos"]
+    assert infos["env"]["env_cfg"]["arm_rest_pose"] == bent
+    assert infos["overrides"]["env_overrides"] == config["env_overrides"]
     with pytest.raises(SystemExit):  # a setting of the run itself: one usage line
         finetune([*FINETUNE, "--from", str(ckpt), "--env", "num_envs=4"])
     with pytest.raises(ConfigError, match="unknown key 'arm_rest'"):

@@ -81,6 +81,14 @@ def tables(tmp_path):
             "checkpoint": "/runs/ft/model_49.pt"},
            {"hand": "leap", "envs": 4096, "iters": 50, "seed": 0, "method": "crossdex", "kl_coef": 0.1, **CROSSDEX,
             "obs_hand_dof": False, "obs_embodiment_label": False, "obs_mount_offset": False})
+    _write(d, "ft-leap-bent", "finetune_eval",  # with its recipe: the teacher's plus the finetune's own --env
+           {"hand": "leap", "method": "crossdex", "from": "/runs/i/model_99.pt", "objects": ["025_mug"],
+            "iterations": 50, "success": {"leap": 0.75}, "kl_coef": 0.1, "episodes_per_hand": 512,
+            "checkpoint": "/runs/ft2/model_49.pt"},
+           {"hand": "leap", "envs": 4096, "iters": 50, "seed": 0, "method": "crossdex", "kl_coef": 0.1, **CROSSDEX,
+            "obs_hand_dof": False, "obs_embodiment_label": False, "obs_mount_offset": False,
+            "env_overrides": {"arm_action": "cartesian", "arm_rest_pose": [0, 0, 0.8, 0, 0, 0]},
+            "scene_overrides": {}, "ppo_overrides": {}})
     _write(d, "student", "student_eval",
            {"objects": ["a", "b", "c", "d"], "iterations": 10, "success": {"shadow": 0.5, "leap": 0.2},
             "episodes_per_hand": 64},
@@ -161,8 +169,10 @@ def test_ablations_do_not_leak_into_the_main_rows(tables):
 
 def test_finetune_table(tables):
     t = tables[0]["finetune"]
-    row = t.row("crossdex", "0.1", "leap")
-    assert (row["success"], row["paper"], row["objects"]) == ("0.650", "0.872", "025_mug")
+    row = t.row("crossdex", "0.1", "leap", "025_mug", "not recorded")  # written before finetuning kept its recipe
+    assert (row["success"], row["paper"]) == ("0.650", "0.872")
+    bent = t.row("crossdex", "0.1", "leap", "025_mug", "arm_action cartesian, arm_rest_pose [0, 0, 0.8, 0, 0, 0]")
+    assert (bent["success"], bent["paper"]) == ("0.750", "0.872")
     assert row["protocol"] == f"025_mug · seed 0 · 4096 envs · 50 it · 512 ep/hand · {H100}"
     assert (t.row("no_pretrain")["success"], t.row("no_pretrain")["paper"]) == (NOT_RUN, "0.758")
     assert (t.row("mt_raw_a")["success"], t.row("mt_raw_a")["paper"]) == (NOT_RUN, "0.798")
@@ -189,7 +199,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
     assert "| vector | paper | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
-    assert "from the 17 result files" in text
+    assert "from the 18 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])
 

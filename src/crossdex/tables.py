@@ -244,6 +244,8 @@ def run_recipes(results: Iterable[Result]) -> dict[str, str]:
     Evaluation-only results (``make eval``) carry no training settings and take their run's recipe from here."""
     recipes = {}
     for r in sorted((r for r in results if "iters" in r.config), key=lambda r: r.date):
+        if r.kind == "finetune_eval" and "env_overrides" not in r.config:
+            continue  # written before finetuning recorded its recipe (the pretrained run's plus its own --env)
         recipes[r.run] = training_aids(r) or PAPER_RECIPE
     return recipes
 

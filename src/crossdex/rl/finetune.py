@@ -12,7 +12,8 @@ with the same anchor. A missing retarget network of the hand is trained first (`
 ``--allow-standin-retarget``. Ends with a deterministic 30-step-criterion evaluation and a ``finetune_eval`` JSON.
 
 ``--env KEY=VALUE`` replaces settings of the pretrained env for training and evaluation (e.g. a bent-elbow
-``arm_rest_pose``); the result records them (``config.finetune_env_overrides``) and the checkpoints keep them.
+``arm_rest_pose``); the result records them (``config.finetune_env_overrides``) and the checkpoints keep them. The
+run's recipe (``config.env_overrides``, the tables' recipe column) is the pretrained run's with these on top.
 
 ``--start-state-fraction`` starts a share of the training resets from the hand's captured states
 and ``--eval-from-start-states`` evaluates from captured grasps (a ``grasp_start_eval`` JSON, kept out of tables):
@@ -39,7 +40,7 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
-from crossdex.rl.env_settings import checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings
+from crossdex.rl.env_settings import RUN_ENV_KEYS, checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings
 from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
@@ -188,6 +189,21 @@ def resume(runner: FinetuneRunner, run_dir: Path, device: str) -> Path:
     return ckpt
 
 
+def run_overrides(pretrained: dict | None, args: argparse.Namespace) -> dict[str, Any]:
+    """The run's training recipe (``infos.overrides`` of its checkpoints, ``config`` of its result; the tables' recipe
+    column): the pretrained run's env and scene overrides, less its own start states, with ``--env`` and this run's
+    start states on top."""
+    before = ((pretrained or {}).get("infos") or {}).get("overrides") or {}
+    env = {k: v for k, v in (before.get("env_overrides") or {}).items() if k not in RUN_ENV_KEYS}
+    env.update(args.env)
+    if args.start_state_fraction:
+        env["start_state_fraction"] = args.start_state_fraction
+        if args.start_stages is not None:
+            env["start_state_stages"] = list(args.start_stages)
+    return {"env_overrides": env, "scene_overrides": dict(before.get("scene_overrides") or {}), "ppo_overrides": {},
+            "recipe": before.get("recipe")}
+
+
 def run_tag(hand: str, method: str, objects: list[str]) -> str:
     return f"{hand}-{method}-{objects[0] if len(objects) == 1 else f'{len(objects)}obj'}"
 
@@ -251,6 +267,7 @@ def main(argv: list[str] | None = None) -> dict:
     infos = {"hand": args.hand, "method": p.method, "kl_coef": p.kl_coef,
              "from": None if args.from_ckpt is None else str(args.from_ckpt)}
     runner = FinetuneRunner(env, train_cfg, infos, log_dir=str(p.run_dir), device=args.device)
+    runner.run_overrides = run_overrides(p.pretrained, args)
     if args.resume:
         resume(runner, p.run_dir, args.device)
     elif p.from_pretrained:
@@ -281,7 +298,7 @@ def main(argv: list[str] | None = None) -> dict:
               "load_critic": fcfg.load_critic and p.from_pretrained, "resumed": args.resume, **p.settings,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective,
               "mount_noise_std": env.cfg.mount_noise_std, **start_state_config(args),
-              **({"finetune_env_overrides": args.env} if args.env else {}),
+              **({"finetune_env_overrides": args.env} if args.env else {}), **runner.run_overrides,
               "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
     kind, what = result_name(args, "finetune_eval", run_tag(args.hand, p.method, p.objects), "finetune")
     path = write_result(kind, what, metrics, config,
