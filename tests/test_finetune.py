@@ -178,6 +178,9 @@ def test_env_overrides_change_the_finetuning_env_and_are_recorded(teacher, tmp_p
     infos = load_checkpoint(latest_checkpoint(tmp_path / "bent"))["infos"]
     assert infos["env"]["env_cfg"]["arm_rest_pose"] == bent
     assert infos["overrides"]["env_overrides"] == config["env_overrides"]
+    with pytest.raises(ConfigError, match=r"trained with env.arm_rest_pose = \[0.0, 0.0, 0.8.*same --env"):
+        finetune([*FINETUNE, "--from", str(ckpt), "--iters", "2", "--run-dir", str(tmp_path / "bent"), "--resume",
+                  "--results-dir", str(tmp_path / "res")])  # resumed without the bent pose
     with pytest.raises(SystemExit):  # a setting of the run itself: one usage line
         finetune([*FINETUNE, "--from", str(ckpt), "--env", "num_envs=4"])
     with pytest.raises(ConfigError, match="unknown key 'arm_rest'"):

@@ -40,11 +40,12 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
-from crossdex.rl.env_settings import RUN_ENV_KEYS, checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings
+from crossdex.rl.env_settings import (RUN_ENV_KEYS, checkpoint_env, env_from_settings, env_overrides_option,
+                                      saved_env_settings)
 from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
-from crossdex.rl.train_teacher import latest_checkpoint
+from crossdex.rl.train_teacher import check_resumed_settings, latest_checkpoint
 
 NO_PRETRAIN = "no_pretrain"
 ALGORITHM = "crossdex.rl.kl_ppo:KLRegularizedPPO"
@@ -175,11 +176,14 @@ def finetune_train_cfg(num_envs: int, kl_coef: float, seed: int, save_interval: 
 
 
 def resume(runner: FinetuneRunner, run_dir: Path, device: str) -> Path:
-    """Load the newest checkpoint of ``run_dir`` (weights, optimizer, iteration, prior) after checking it matches."""
+    """Load the newest checkpoint of ``run_dir`` (weights, optimizer, iteration, prior) and check it matches: the
+    same hand, method, beta and env settings (``--env``)."""
     ckpt = latest_checkpoint(run_dir)
     if ckpt is None:
         raise CrossDexError(f"--resume: no model_<iter>.pt checkpoint in {run_dir}")
-    before = (runner.load(str(ckpt), map_location=device) or {}).get("finetune") or {}
+    infos = runner.load(str(ckpt), map_location=device) or {}
+    check_resumed_settings(ckpt, infos, runner.env, remedy="pass the same --env settings or use another --run-dir")
+    before = infos.get("finetune") or {}
     mine = runner.finetune_infos
     for key in ("hand", "method", "kl_coef"):
         if before.get(key) != mine[key]:

@@ -164,10 +164,14 @@ def resume_checkpoint(run_dir: Path) -> Path:
     return ckpt
 
 
-def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv, allow_change: bool = False) -> None:
+RESUME_REMEDY = "pass the same --env/--scene settings, --resume-with-new-settings, or use another --run-dir"
+
+
+def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv, allow_change: bool = False,
+                           remedy: str = RESUME_REMEDY) -> None:
     """Refuse to resume a run whose env or scene settings (``--env``/``--scene``, cfg/*.yaml) differ from those
     the checkpoint was trained with, unless ``allow_change`` (then say so); checkpoints from before these were
-    saved are resumed unchecked."""
+    saved are resumed unchecked. ``remedy``: what the error tells the user to do."""
     saved = infos.get("env") or {}
     if "env_cfg" not in saved:
         return
@@ -178,8 +182,7 @@ def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv, allow_change:
     if allow_change:
         print(f"--resume-with-new-settings: {ckpt} was trained with {key} = {before!r}, continuing with {now!r}")
         return
-    raise ConfigError(f"--resume: {ckpt} was trained with {key} = {before!r}, this run has {now!r}; pass the "
-                      f"same --env/--scene settings, --resume-with-new-settings, or use another --run-dir")
+    raise ConfigError(f"--resume: {ckpt} was trained with {key} = {before!r}, this run has {now!r}; {remedy}")
 
 
 def dump_rank_state(out_dir: Path, info: distributed.DistInfo, runner: CrossDexRunner, result: Path | None) -> Path:
