@@ -2,7 +2,7 @@
 give the same observations, rewards and resets; also times both. One ``step_graph_check`` JSON into docs/results/.
 
     python tools/check_step_graph.py --envs 1024 --steps 64 --object 025_mug
-    python tools/check_step_graph.py --envs 8192 --steps 64 --scene stream_per_model=true arm_action=... (scene keys)
+    python tools/check_step_graph.py --envs 8192 --steps 64 --scene stream_per_model=true --env arm_action=cartesian
 
 Exit status 1 if any step differs by more than ``--tol`` (GPU physics may differ in the last bits between two
 runs, which chaotic contacts can grow, so the tolerance applies to the first ``--strict-steps`` compared steps and

@@ -31,6 +31,14 @@ def env_overrides_option(items: list[str], run_flags: str) -> dict[str, Any]:
     return overrides
 
 
+def with_env_overrides(settings: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint's env settings with ``--env`` overrides on top, checked: a bad key or value raises
+    :class:`ConfigError` here, before any env is built."""
+    merged = {**settings, **overrides}
+    load_env_cfg(**merged)
+    return merged
+
+
 def plain_settings(cfg: Any) -> dict:
     """A settings dataclass as nested dicts, lists and scalars (what ``torch.load(weights_only=True)`` reads)."""
     def plain(value: Any) -> Any:

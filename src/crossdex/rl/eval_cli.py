@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs import GraspEnv
 from crossdex.envs.config import SUCCESS_RULES
 from crossdex.envs.start_states import bank_summary, start_stages_option
 from crossdex.errors import CrossDexError, run_command
@@ -31,7 +31,8 @@ from crossdex.rl.checkpoint import checkpoint_run_id, load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
-from crossdex.rl.env_settings import checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings
+from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings,
+                                      with_env_overrides)
 from crossdex.rl.runner import CrossDexRunner
 
 
@@ -83,8 +84,7 @@ def main(argv: list[str] | None = None) -> dict:
     if not is_student:
         objects = objects[:1]  # a teacher is scored on one object
     env_keys, scene_keys = saved_env_settings(saved)  # the physics and reward it was trained in
-    env_keys = {**env_keys, **env_overrides}
-    load_env_cfg(**env_keys)  # a bad --env key or value ends the run here, not as a skipped hand
+    env_keys = with_env_overrides(env_keys, env_overrides)  # a bad one ends the run here, not as a skipped hand
     settings = env_keys, scene_keys
     per_object, skipped, banks = {o: {} for o in objects}, {}, {}
     hands = resolve_hands(args.hands)

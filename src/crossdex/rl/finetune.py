@@ -41,7 +41,7 @@ from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate
 from crossdex.rl.env_settings import (RUN_ENV_KEYS, checkpoint_env, env_from_settings, env_overrides_option,
-                                      saved_env_settings)
+                                      saved_env_settings, with_env_overrides)
 from crossdex.rl.runner import CrossDexRunner
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
@@ -244,8 +244,7 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
     run_dir = args.run_dir or REPO_ROOT / "runs" / "finetune" / run_tag(args.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
     settings, scene_settings = env_settings(saved_env)
-    settings = {**settings, **args.env}
-    load_env_cfg(**settings)  # a bad --env key or value fails before anything is built
+    settings = with_env_overrides(settings, args.env)  # a bad one fails before anything is built
     return Plan(method, kl_coef, objects, settings, scene_settings, run_dir, pre, hands)
 
 
