@@ -38,3 +38,5 @@ njmax: 400
 stream_per_model: false             # CUDA only: one stream per hand model so the hands' kernels overlap
 step_graph: false                   # CUDA only: the whole env step (actions, physics, reward, resets, observations)
                                     # replayed from one CUDA graph instead of ~600 launches (crossdex.sim.step_graph)
+compile_workers: -1                 # threads that compile every hand's kernels together before the first step
+                                    # (-1: one per core; 0: each module when its first kernel launches, one by one)

@@ -51,6 +51,7 @@ from crossdex.envs.start_states import ObjectBanks, load_start_states
 from crossdex.errors import ConfigError
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
+from crossdex.sim.precompile import setup_together
 from crossdex.sim.step_graph import StepGraph
 from crossdex.utils.math import quat_apply, quat_conj, quat_mul
 
@@ -75,8 +76,14 @@ class GraspEnv(VecEnv):
         self.hands = [load_hand(h) for h in cfg.hands]
         counts = split_envs(cfg.num_envs, len(self.hands))
         self.slices = [slice(sum(counts[:i]), sum(counts[: i + 1])) for i in range(len(counts))]
-        self.groups = [HandGroup(h, cfg.objects, n, self.scene, cfg.device, cfg.object_scales or (1.0,))
-                       for h, n in zip(self.hands, counts)]
+        self.groups = [HandGroup(h, cfg.objects, n, self.scene, cfg.device, cfg.object_scales or (1.0,),
+                                 defer_setup=True) for h, n in zip(self.hands, counts)]
+        # every hand's kernels compiled together, from scene.compile_workers threads (crossdex.sim.precompile)
+        self.compile_report = setup_together([g.sim for g in self.groups], self.scene.compile_workers)
+        if self.compile_report is not None and self.compile_report.seconds > 5:  # a first run, not a cached one
+            r = self.compile_report
+            print(f"[env] {r.modules} kernel modules of {len(self.groups)} hand models compiled together "
+                  f"({r.workers} threads): {r.seconds:.0f} s", flush=True)
         # object_index[e]: which of cfg.objects env e holds (every hand's worlds are split over all objects);
         # object_scale[e]: the size of that object (object_scales; 1 without scale randomization)
         self.object_index = torch.cat([g.world_object for g in self.groups]).to(self.device)

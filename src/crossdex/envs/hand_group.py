@@ -27,7 +27,7 @@ class HandGroup:
     """
 
     def __init__(self, hand: HandCfg, objects: Sequence[str], num_envs: int, scene: SceneCfg, device: str,
-                 object_scales: Sequence[float] = (1.0,)):
+                 object_scales: Sequence[float] = (1.0,), defer_setup: bool = False):
         self.hand, self.num_envs, self.objects = hand, num_envs, tuple(objects)
         batch = {"body_pos": num_envs, "geom_friction": num_envs, **{f: num_envs for f in MASS_FIELDS}}
         self.variants: VariantScene | None = None
@@ -43,7 +43,8 @@ class HandGroup:
             world_scale = self.variants.variant_scale(world_to_variant)
             batch.update({f: num_envs for f in VARIANT_FIELDS})
         self.sim = WarpSim(self.mjm, num_envs, substeps=scene.substeps, nconmax=scene.nconmax, njmax=scene.njmax,
-                           device=device, batch_sizes=batch, own_stream=scene.stream_per_model)
+                           device=device, batch_sizes=batch, own_stream=scene.stream_per_model,
+                           defer_setup=defer_setup)
         if self.variants is not None:
             self.sim.write_model_fields(self.variants.world_fields(world_to_variant))
         dev = self.sim.torch_device

@@ -47,6 +47,8 @@ class SceneCfg:
     njmax: int = 400
     stream_per_model: bool = False  # CUDA: each hand's model on its own stream, so their kernels overlap
     step_graph: bool = False  # CUDA: the whole env step captured into one CUDA graph (crossdex.sim.step_graph)
+    compile_workers: int = -1  # threads compiling every hand's kernels before the first step (-1: one per core;
+    # 0: each kernel module when first launched; crossdex.sim.precompile)
 
     def __post_init__(self) -> None:
         for key, valid in (("integrator", INTEGRATORS), ("cone", CONES), ("hand_collision", HAND_COLLISIONS)):

@@ -1,7 +1,9 @@
 """One MuJoCo Warp model + data with ``nworld`` worlds, exposed to torch without copies.
 
 ``step()`` advances every world by ``substeps`` physics steps and refreshes kinematics. On CUDA the substep
-loop is captured once into a CUDA graph and replayed; on the CPU (``device="cpu"``) it runs eagerly. Buffers are sized
+loop is captured once into a CUDA graph and replayed; on the CPU (``device="cpu"``) it runs eagerly. With
+``defer_setup=True`` the caller first compiles several models' kernels together (:meth:`kernel_pass`,
+:func:`crossdex.sim.precompile.compile_kernels`) and then calls :meth:`setup`. Buffers are sized
 per world explicitly (``nconmax``, ``njmax``): MuJoCo Warp ignores the XML ``<size>``. A buffer that runs full
 drops contacts or constraints silently apart from a printed warning; :meth:`take_overflow` and :meth:`buffer_usage`
 let the env count such worlds and report how full the buffers got.
@@ -9,7 +11,7 @@ let the env count such worlds and report how full the buffers got.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import mujoco
@@ -43,7 +45,8 @@ def shared_cuda_stream(ordinal: int) -> torch.cuda.Stream:
 
 class WarpSim:
     def __init__(self, mjm: mujoco.MjModel, nworld: int, *, substeps: int, nconmax: int, njmax: int,
-                 device: str = "cpu", batch_sizes: dict[str, int] | None = None, own_stream: bool = False):
+                 device: str = "cpu", batch_sizes: dict[str, int] | None = None, own_stream: bool = False,
+                 defer_setup: bool = False):
         self.mjm, self.nworld, self.substeps = mjm, nworld, substeps
         self.wp_device = wp.get_device(device)
         self.torch_device = torch.device("cpu" if self.wp_device.is_cpu else f"cuda:{self.wp_device.ordinal}")
@@ -58,16 +61,40 @@ class WarpSim:
         self._graphs: dict[str, object] = {}
         self._stream = self._torch_stream = None
         self._inline = False  # inside an outer capture (inline_kernels): kernels launch one by one
+        self._passed = False  # kernel_pass ran (it may have changed the data)
         if not self.wp_device.is_cpu:
             self._torch_stream = wp.stream_from_torch(shared_cuda_stream(self.wp_device.ordinal))
             # own_stream: this model's graphs run on a stream of their own, ordered after torch's work and joined
             # back into it (step(join=False) + join() lets several models' kernels overlap on one GPU).
             self._stream = wp.Stream(self.wp_device) if own_stream else self._torch_stream
+        if not defer_setup:
+            self.setup()
+
+    def _graph_fns(self) -> dict[str, Callable[[], None]]:
+        return {"step": self._substeps, "kinematics": self._kinematics}
+
+    def kernel_pass(self) -> None:
+        """Launch every kernel the graphs and a reset use, on this model's device and stream (what
+        :func:`crossdex.sim.precompile.compile_kernels` records; run for real it changes the data: :meth:`setup`
+        restores it)."""
+        self._passed = True
+        with wp.ScopedDevice(self.wp_device), wp.ScopedStream(self._stream):
+            for fn in self._graph_fns().values():
+                fn()
+            mjw.reset_data(self.model, self.data)
+
+    def setup(self) -> None:
+        """Make the model ready to step from its default state: on CUDA capture the graphs (which resets the data),
+        on the CPU reset the data if a kernel pass ran."""
+        if not self.wp_device.is_cpu:
             self._capture_graphs()
+        elif self._passed:
+            with wp.ScopedDevice(self.wp_device):
+                mjw.reset_data(self.model, self.data)
 
     def _capture_graphs(self) -> None:
         """Run each graph's kernels once (so they are compiled and loaded), restore the data, then capture."""
-        fns = {"step": self._substeps, "kinematics": self._kinematics}
+        fns = self._graph_fns()
         self._after_torch()
         with wp.ScopedDevice(self.wp_device), wp.ScopedStream(self._stream):
             for fn in fns.values():
