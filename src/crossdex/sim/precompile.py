@@ -4,9 +4,8 @@ Warp compiles a module the first time one of its kernels is launched, one module
 spent about 400 s in the first step of the four training hands. :func:`compile_kernels` first runs each model's step
 as a *record pass* in which ``Module.load`` notes (module, device, block_dim) and returns nothing (which makes
 ``wp.launch`` return without launching), then loads every noted module from a thread pool, as ``wp.force_load``
-does with ``max_workers``. Compilation runs in native code without the GIL, so the modules compile in parallel, and
-since every model's kernels exist before the first build, no module is built twice because a later model added a
-kernel to it. A module the record pass missed is still compiled by the real step, as before.
+does with ``max_workers``. Compilation runs in native code without the GIL, so the modules compile in parallel. A
+module the record pass missed is still compiled by the real step, as before.
 """
 
 from __future__ import annotations
