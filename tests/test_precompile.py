@@ -21,6 +21,7 @@ def _fill_ones(out: wp.array(dtype=float)):
 
 
 def test_recording_launches_nothing_and_notes_the_module():
+    original_query, original_load = wp.get_suggested_block_size, Module.load
     out = wp.zeros(8, dtype=float, device="cpu")
     requests: set = set()
     with recording_loads(requests):
@@ -29,6 +30,7 @@ def test_recording_launches_nothing_and_notes_the_module():
     assert [(m, dev) for m, dev, _ in requests] == [(_fill_ones.module, "cpu")]
     wp.launch(_fill_ones, dim=8, inputs=[out], device="cpu")  # the patch is gone: launches run again
     assert out.numpy().sum() == 8.0
+    assert wp.get_suggested_block_size is original_query and Module.load is original_load
 
 
 def _make_sims(defer: bool) -> list[WarpSim]:

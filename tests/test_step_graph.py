@@ -50,15 +50,18 @@ class _Replayed:
         self.fn()
 
 
-def _cpu_step_graph(monkeypatch, fail: bool = False) -> StepGraph:
+def _cpu_step_graph(monkeypatch, fail: bool = False, generator: torch.Generator | None = None,
+                    replace_generator=None) -> StepGraph:
     """A StepGraph whose capture is replaced (no CUDA here): what run() does around the capture is what is tested."""
     graph = StepGraph.__new__(StepGraph)
-    graph.sims, graph.generator, graph.warmup = [], None, 2
+    graph.sims, graph.generator, graph.warmup, graph.replace_generator = [], generator, 2, replace_generator
     graph._graphs, graph._outputs, graph.calls, graph.failed = {}, {}, 0, None
     captured = []
 
     def capture(key, fn):
         if fail:
+            if generator is not None:
+                torch.rand(3, generator=generator)  # a capture draws, then fails midway
             raise RuntimeError("operation not permitted when stream is capturing\nmore")
         captured.append(key)
         graph._outputs[key] = fn()  # during a real capture nothing runs; the counter below shows the runs
@@ -92,3 +95,14 @@ def test_a_failed_capture_is_reported_and_the_steps_go_on_eagerly(monkeypatch, c
     assert len(calls) == 4 and graph.num_graphs == 0
     assert graph.failed == "RuntimeError: operation not permitted when stream is capturing"
     assert capsys.readouterr().out.count("step_graph: capture failed") == 1
+
+
+def test_a_failed_capture_hands_the_env_a_fresh_generator_with_the_state_from_before(monkeypatch):
+    gen = torch.Generator().manual_seed(3)
+    expected = torch.rand(4, generator=torch.Generator().manual_seed(3))
+    handed = []
+    graph = _cpu_step_graph(monkeypatch, fail=True, generator=gen, replace_generator=handed.append)
+    for _ in range(3):
+        graph.run("a", lambda: None)
+    assert len(handed) == 1 and handed[0] is graph.generator and handed[0] is not gen
+    torch.testing.assert_close(torch.rand(4, generator=handed[0]), expected)

@@ -158,7 +158,11 @@ class GraspEnv(VecEnv):
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
         # scene.step_graph: every step after a few eager ones replays one CUDA graph (crossdex.sim.step_graph)
-        self.step_graph = StepGraph([g.sim for g in self.groups], self.gen) if self.scene.step_graph else None
+        self.step_graph = (StepGraph([g.sim for g in self.groups], self.gen, replace_generator=self._set_generator)
+                           if self.scene.step_graph else None)
+
+    def _set_generator(self, gen: torch.Generator) -> None:
+        self.gen = gen
 
     # ----------------------------------------------------------------------------------------- state
     def _rest_hand_pose(self, g: HandGroup) -> torch.Tensor:

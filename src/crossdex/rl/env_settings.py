@@ -18,7 +18,7 @@ RUN_ENV_KEYS = ("num_envs", "hands", "objects", "device", "seed", "success_steps
                 "student_obs", "start_state_fraction", "start_state_stages", "log_every")
 # Scene settings of how fast a run goes on its device, not of the physics: a checkpoint does not keep them, so a run
 # trained with them on a GPU evaluates on the CPU and a resume may turn them on or off.
-RUN_SCENE_KEYS = ("stream_per_model", "step_graph")
+RUN_SCENE_KEYS = ("stream_per_model", "step_graph", "compile_workers")
 
 
 def env_overrides_option(items: list[str], run_flags: str) -> dict[str, Any]:

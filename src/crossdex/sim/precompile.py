@@ -24,6 +24,7 @@ from crossdex.sim.warp_sim import WarpSim
 
 #: (module, device alias, block_dim) as the step's launches ask ``Module.load`` for them
 LoadRequest = tuple[Module, str, int | None]
+PLACEHOLDER_BLOCK = 256  # what the record pass's occupancy queries answer (the launches' grid sizes only)
 
 
 @dataclass(frozen=True)
@@ -38,9 +39,12 @@ def recording_loads(requests: set[LoadRequest]) -> Iterator[None]:
     """Inside, kernel launches only add their module to ``requests``; nothing runs on the device.
 
     ``wp.capture_while`` and ``wp.capture_if`` run their bodies once each instead of testing a condition that no
-    kernel updates. Arrays may still be zeroed or copied by non-kernel calls: restore the data afterwards.
+    kernel updates. ``wp.get_suggested_block_size`` (an occupancy query on a loaded kernel, which MuJoCo Warp uses
+    for the grid size of its broadphase, convex-collision and solver launches, never for their block size) notes the
+    module variant it would load and answers a placeholder. Arrays may still be zeroed or copied by non-kernel calls:
+    restore the data afterwards.
     """
-    original_load, original_while, original_if = Module.load, wp.capture_while, wp.capture_if
+    originals = Module.load, wp.capture_while, wp.capture_if, wp.get_suggested_block_size
 
     def load(module: Module, device, block_dim: int | None = None, *args, **kwargs) -> None:
         requests.add((module, wp.get_device(device).alias, block_dim))
@@ -55,11 +59,19 @@ def recording_loads(requests: set[LoadRequest]) -> Iterator[None]:
             if callable(branch):
                 branch(**kwargs)
 
-    Module.load, wp.capture_while, wp.capture_if = load, capture_while, capture_if
+    def suggested_block_size(kernel, device=None) -> tuple[int, int]:
+        dev = wp.get_device(device)
+        if dev.is_cpu:
+            return (1, 1)
+        requests.add((kernel.module, dev.alias, kernel.module.options["block_dim"]))
+        return (PLACEHOLDER_BLOCK, dev.sm_count)
+
+    Module.load, wp.capture_while, wp.capture_if, wp.get_suggested_block_size = (load, capture_while, capture_if,
+                                                                                  suggested_block_size)
     try:
         yield
     finally:
-        Module.load, wp.capture_while, wp.capture_if = original_load, original_while, original_if
+        Module.load, wp.capture_while, wp.capture_if, wp.get_suggested_block_size = originals
 
 
 def load_in_parallel(requests: set[LoadRequest], workers: int) -> None:

@@ -11,7 +11,9 @@ makes (e.g. whether the point cloud is resampled, the success rule an evaluation
 The env's buffers are written in place, so they stay at the addresses the graph refers to; what a step returns is
 the graph's own output memory, which the next replay overwrites, so :meth:`StepGraph.run` hands out copies. A capture
 that fails (an op that cannot be captured) is reported once, kept in :attr:`StepGraph.failed`, and the env goes on
-stepping eagerly, so a training run does not end on it.
+stepping eagerly, so a training run does not end on it. A capture that fails midway leaves the random generator it
+registered in capture mode, where an eager draw raises; the env then gets a fresh generator with the state from
+before the capture (``replace_generator``).
 """
 
 from __future__ import annotations
@@ -42,13 +44,15 @@ class StepGraph:
     """Capture-and-replay of a step function on CUDA; ``run`` runs it eagerly for the first ``warmup`` calls (warp
     modules loaded, cuBLAS set up, every buffer allocated), then captures it once per key and replays."""
 
-    def __init__(self, sims: Sequence[WarpSim], generator: torch.Generator, warmup: int = 3):
+    def __init__(self, sims: Sequence[WarpSim], generator: torch.Generator, warmup: int = 3,
+                 replace_generator: Callable[[torch.Generator], None] | None = None):
         if not sims or sims[0].wp_device.is_cpu:
             raise ConfigError("scene step_graph needs a CUDA device (the env runs on the CPU)")
         if not hasattr(torch.cuda.CUDAGraph, "register_generator_state"):
             raise ConfigError(f"scene step_graph needs torch >= 2.5 (graph-safe random generators); this is "
                               f"{torch.__version__}")
         self.sims, self.generator, self.warmup = list(sims), generator, warmup
+        self.replace_generator = replace_generator
         self._graphs: dict[Hashable, torch.cuda.CUDAGraph] = {}
         self._outputs: dict[Hashable, Any] = {}
         self.calls = 0
@@ -61,11 +65,17 @@ class StepGraph:
         if self.calls <= self.warmup or self.failed is not None:
             return fn()
         if key not in self._graphs:
+            state = self.generator.get_state() if self.generator is not None else None
             try:
                 self._capture(key, fn)
             except Exception as exc:  # noqa: BLE001 - any capture failure: say so once and go on eagerly
                 self.failed = f"{type(exc).__name__}: {(str(exc).splitlines() or [''])[0][:300]}"
                 print(f"step_graph: capture failed ({self.failed}); the env steps eagerly from now on", flush=True)
+                if state is not None:
+                    self.generator = torch.Generator(device=self.generator.device)
+                    self.generator.set_state(state)
+                    if self.replace_generator is not None:
+                        self.replace_generator(self.generator)
                 return fn()
         self._graphs[key].replay()
         return copy_tree(self._outputs[key])

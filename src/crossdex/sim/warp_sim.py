@@ -180,7 +180,10 @@ class WarpSim:
                 return
             self._after_torch()
             if self._inline:  # the stream is capturing (after _after_torch, an own stream too): tell Warp
-                with wp.ScopedStream(self._stream), wp.ScopedCapture(stream=self._stream, external=True):
+                # sync_enter=False: waiting on Warp's previous current stream, which is not capturing, would make the
+                # capture depend on uncaptured work (CUDA error 905, seen on an H200 on 2026-12-21)
+                with wp.ScopedStream(self._stream, sync_enter=False), wp.ScopedCapture(stream=self._stream,
+                                                                                       external=True):
                     fn()
             else:
                 wp.capture_launch(self._graphs[name], stream=self._stream)
