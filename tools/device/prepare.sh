@@ -1,16 +1,19 @@
 #!/usr/bin/env bash
 # Build, on a bare checkout, everything a GPU-machine session needs, then pack it (tools/device/pack.sh):
 # the virtual environment, the six retarget nets, the objects OBJS (default: the five ablation objects), start-state
-# banks for START_OBJS (all four stages: crossdex.envs.start_states) and the staged wheels. Each step is skipped
+# banks for START_OBJS (default: the same five, for the recipe's teachers; all four stages: crossdex.envs.start_states)
+# and the staged wheels. Each step is skipped
 # when its output exists, so a second run only packs again.
 # usage: [OBJS="025_mug 031_spoon"] [START_OBJS="025_mug"] bash tools/device/prepare.sh
-# (CPU, 2 cores: about 10 min for the nets, 20 s for the five objects, 5 min per start-state bank, 3 min to pack)
+# (CPU, 2 cores: about 10 min for the nets, 20 s for the five objects, 5 min per start-state bank, 3 min to pack:
+#  some 45 min on a bare checkout)
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 py=.venv/bin/python
 make setup
 objs="${OBJS:-ycb5}"  # names or a set (crossdex.objects.catalog), resolved by build_objects.py and pack.sh
-start_objs="${START_OBJS:-025_mug}"
+start_objs="${START_OBJS:-$($py -c "import sys; from crossdex.objects.catalog import resolve_objects
+print(*resolve_objects(sys.argv[1].replace(' ', ',')))" "$objs")}"  # default: every object packed
 # what is missing, by the project's own registry and file names (net_paths, start_states_path)
 missing_nets=$($py -c "from crossdex.hands import resolve_hands; from crossdex.retarget.network import net_paths
 print(','.join(h for h in resolve_hands('all') if not net_paths(h)[0].exists()))")
