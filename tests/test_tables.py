@@ -45,7 +45,7 @@ def tables(tmp_path):
            {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
             "action_mode": "eigengrasp", "obs_hand_dof": False, "obs_embodiment_label": False,
             "obs_mount_offset": False}, date="2026-12-21T10:00:00+00:00")
-    _write(d / "sub", "t-mug-a-forced", "teacher_eval",  # scored with another success rule: in no table
+    _write(d / "sub", "t-mug-a-forced", "teacher_eval",  # scored with the official test: its own main table
            {"object": "025_mug", "iterations": 100, "episodes_per_hand": 512, "success": {"leap": 0.95},
             "success_rule": "forced_lift", "checkpoint": "/runs/a/model_99.pt"},
            {"ckpt": "/runs/a/model_99.pt", "seed": 1, "num_eigengrasps": 9, "retarget_objective": "dexpilot",
@@ -178,11 +178,35 @@ def test_finetune_table(tables):
     assert (t.row("mt_raw_a")["success"], t.row("mt_raw_a")["paper"]) == (NOT_RUN, "0.798")
 
 
+def test_the_official_test_has_a_main_table_of_its_own(tmp_path):
+    """A result scored by both rules appears in both main tables with each rule's values; one scored by the official
+    test alone only in its table."""
+    d = tmp_path / "results"
+    d.mkdir()
+    metrics, config = _teacher("025_mug", {"shadow": 0.9}, "a")
+    metrics |= {"success_rule": "forced_lift", "by_success_rule": {"forced_lift": {"success": {"shadow": 0.9}},
+                                                                  "consecutive": {"success": {"shadow": 0.6}}}}
+    _write(d, "both", "teacher_eval", metrics, config)
+    metrics, config = _teacher("006_mustard_bottle", {"allegro": 0.8}, "b")
+    _write(d, "official-only", "teacher_eval", metrics | {"success_rule": "forced_lift"}, config)
+    results, skipped = load_results(d)
+    built = build_tables(results, skipped)
+    official, main = built["main_official"], built["main"]
+    assert official.title.startswith("Main results, the official code's test")
+    assert official.row("state teacher", "crossdex", "025_mug")["shadow"] == "0.900"
+    assert official.row("state teacher", "crossdex", "006_mustard_bottle")["allegro"] == "0.800"
+    assert main.row("state teacher", "crossdex", "025_mug")["shadow"] == "0.600"
+    with pytest.raises(KeyError):
+        main.row("state teacher", "crossdex", "006_mustard_bottle")
+    with pytest.raises(KeyError):
+        built["other"].row("teacher_eval")  # every file is in a table
+
+
 def test_other_kinds_and_unreadable_files_are_listed(tables):
     t = tables[0]["other"]
     assert t.row("env_bench")["why"] == "kind not tabulated" and t.row("env_bench")["files"] == "1"
-    untabulated = t.row("teacher_eval")  # the custom method, the forced-lift and the bent-rest-pose evaluations
-    assert untabulated["files"] == "3" and untabulated["newest"] == "t-mug-a-bent.json"
+    untabulated = t.row("teacher_eval")  # the custom method and the bent-rest-pose evaluations
+    assert untabulated["files"] == "2" and untabulated["newest"] == "t-mug-a-bent.json"
     assert t.row("unreadable", "1", "broken.json")["why"].startswith("not valid JSON")
     with pytest.raises(KeyError):
         t.row("finetune_eval")
@@ -195,7 +219,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
     out = tmp_path / "docs" / "results.md"
     assert tool.main(["--results", str(tables[1]), "--out", str(out)]) == 0
     text = out.read_text()
-    for title in ("## Main results", "## Finetuning on an unseen hand", "## Ablation: retargeting objective",
+    for title in ("## Main results", "## Main results, the official code's test", "## Finetuning on an unseen hand", "## Ablation: retargeting objective",
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
     assert "| vector | paper | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text

@@ -91,6 +91,16 @@ class Result:
         file itself."""
         return self.run_id or self.folder_run_id or self.checkpoint_folder or str(self.path)
 
+    def under_rule(self, rule: str) -> "Result | None":
+        """This result as scored by success rule ``rule``: itself if that is its rule, a copy with the success and falls
+        of ``metrics.by_success_rule[rule]`` if it scored that rule too, else None."""
+        if self.metrics.get("success_rule", "consecutive") == rule:
+            return self
+        scored = (self.metrics.get("by_success_rule") or {}).get(rule)
+        if not isinstance(scored, dict):
+            return None
+        return replace(self, metrics={**self.metrics, **scored, "success_rule": rule})
+
     @property
     def success(self) -> dict[str, float]:
         """Hand -> success rate (a bare number belongs to ``metrics.hand``); non-finite values are dropped."""
@@ -313,12 +323,23 @@ def default_ablations(method: str) -> dict[str, str]:
     return ablation_values(method_overrides(method if method in method_names() else "crossdex"))
 
 
+# success rule -> (main table title, the criterion its note names)
+MAIN_TABLES = {
+    "consecutive": ("Main results: success rate per hand", "30-step success criterion (30 lifted steps in a row, "
+                    "the paper's text)"),
+    "forced_lift": ("Main results, the official code's test: success rate per hand",
+                    "the official code's test (`forced_lift`: the targets freeze at the first lifted step, success "
+                    "after 30 lifted steps)"),
+}
+
+
 class Tabulator:
     """Builds the tables from a list of results and remembers which results some table used."""
 
     def __init__(self, results: Sequence[Result]):
         self.results = list(results)
         self.matched: set[int] = set()
+        self._views: dict[tuple[int, str], Result | None] = {}  # (id of a result, rule) -> it scored by that rule
         self.paper = paper_numbers()
         self.train, self.test = paper_order(train_hand_names()), paper_order(test_hand_names())
         self.recipes = run_recipes(self.results)
@@ -341,20 +362,27 @@ class Tabulator:
         groups = group_by(results, self.recipe)
         return sorted(groups.items(), key=lambda kv: self._recipe_rank[kv[0]])
 
-    def select(self, kind: str, method: str | None = None, **knobs: str) -> list[Result]:
-        """Results of ``kind`` (and ``method``, with the method's default knobs except ``knobs``)."""
+    def scored(self, r: Result, rule: str) -> Result | None:
+        """``r`` scored by ``rule`` (:meth:`Result.under_rule`), the same object on every call."""
+        key = (id(r), rule)
+        if key not in self._views:
+            self._views[key] = r.under_rule(rule)
+        return self._views[key]
+
+    def select(self, kind: str, method: str | None = None, rule: str = "consecutive", **knobs: str) -> list[Result]:
+        """Results of ``kind`` (and ``method``, with the method's default knobs except ``knobs``) scored by success rule
+        ``rule`` (one scoring protocol per table)."""
         out = []
-        for r in self.results:
-            if r.kind != kind or (method is not None and r.method != method):
-                continue
-            if r.metrics.get("success_rule", "consecutive") != "consecutive":  # one scoring protocol per table
+        for original in self.results:
+            r = self.scored(original, rule)
+            if r is None or r.kind != kind or (method is not None and r.method != method):
                 continue
             if r.config.get("eval_env_overrides"):  # evaluated in other settings than it was trained in
                 continue
             if method is not None and r.ablations != {**default_ablations(method), **knobs}:
                 continue
             out.append(r)
-        self.matched.update(id(r) for r in out)
+            self.matched.add(id(original))
         return out
 
     # -------------------------------------------------------------------------------------- main results
@@ -367,18 +395,21 @@ class Tabulator:
         return [f"{policy}, {PAPER}", "crossdex", entry["objects"], "as reported", *[DASH] * len(self.train),
                 fmt(entry["train"]), *[DASH] * len(self.test), fmt(entry["unseen"]), f"{entry['objects']}, as reported"]
 
-    def main_table(self) -> Table:
+    def main_table(self, rule: str = "consecutive") -> Table:
+        """Success per hand of every teacher and student scored by ``rule``: ``consecutive`` (the paper's text, 30
+        lifted steps in a row) or ``forced_lift`` (the official code's test)."""
         cols = ["policy", "method", "objects", "recipe", *self.train, "train avg", *self.test, "unseen avg",
                 "protocol"]
-        t = Table("Main results: success rate per hand", cols, notes=[
+        title, criterion = MAIN_TABLES[rule]
+        t = Table(title, cols, notes=[
             f"Training hands: {', '.join(self.train)}; unseen (zero-shot): {', '.join(self.test)}. "
-            "Deterministic policy, 30-step success criterion. One row per object and training recipe (the run's "
+            f"Deterministic policy, {criterion}. One row per object and training recipe (the run's "
             "non-paper training aids; \"paper\": none), a mean row where a recipe spans several objects. `*`: not "
             "every run (seed) or object of the row has that hand; the value is the mean over those that do."])
         for policy, kind, paper in (("state teacher", "teacher_eval", "state"), ("vision student", "student_eval",
                                                                                  "student")):
             for method in method_names():
-                grouped = self.by_recipe(self.select(kind, method))
+                grouped = self.by_recipe(self.select(kind, method, rule))
                 for recipe, results in grouped:
                     by_objects = group_by(results, lambda r: r.objects)
                     pools = []
@@ -489,9 +520,10 @@ class Tabulator:
 
 
 def build_tables(results: Sequence[Result], skipped: dict[str, str] | None = None) -> dict[str, Table]:
-    """All tables, by name: main, finetune, retarget, eigengrasps, randomization, other."""
+    """All tables, by name: main, main_official, finetune, retarget, eigengrasps, randomization, other."""
     tab = Tabulator(results)
-    tables = {"main": tab.main_table(), "finetune": tab.finetune_table(), "retarget": tab.retarget_table(),
+    tables = {"main": tab.main_table(), "main_official": tab.main_table("forced_lift"),
+              "finetune": tab.finetune_table(), "retarget": tab.retarget_table(),
               "eigengrasps": tab.eigengrasp_table(), "randomization": tab.randomization_table()}
     tables["other"] = tab.other_table(skipped or {})
     return tables
