@@ -115,13 +115,13 @@ def test_main_table_pools_runs_and_objects(tables):
     # leap from the later eval of run a; run b has no unseen hand: starred
     assert (mug["leap"], mug["inspire"], mug["unseen avg"]) == ("0.700*", "0.100*", "0.400*")
     assert mug["recipe"] == "paper"  # the eval-only result of run a takes its run's recipe
-    assert mug["protocol"] == f"025_mug · seed 0/1 · 4096/8192 envs · 100 it · 512 ep/hand · {H100}"
+    assert mug["protocol"] == f"trained on GPU · 025_mug · seed 0/1 · 4096/8192 envs · 100 it · 512 ep/hand · {H100}"
     box = t.row("state teacher", "crossdex", "box")
     assert (box["shadow"], box["allegro"], box["train avg"], box["unseen avg"]) == ("1.000", NOT_RUN, "1.000*",
                                                                                       NOT_RUN)
     assert box["recipe"] == ("start states 0.5, arm_action delta, success_rule cumulative, fall_penalty 10.0, "
                              "reset_arm_noise_unit range, friction [1.0, 0.005, 0.0001], arm_init_std 0.1")
-    assert box["protocol"] == "box · seed 0 · 8192 envs · 100 it · 512 ep/hand · cpu"
+    assert box["protocol"] == "trained on CPU · box · seed 0 · 8192 envs · 100 it · 512 ep/hand · cpu"
     # the mean row pools the objects of one recipe (mug and mustard), not the box of another recipe
     mean = t.row("state teacher", "crossdex", "mean of 2 objects")
     assert (mean["recipe"], mean["shadow"], mean["allegro"]) == ("paper", "0.825", "0.500*")
@@ -176,6 +176,23 @@ def test_finetune_table(tables):
     assert row["protocol"] == f"025_mug · seed 0 · 4096 envs · 50 it · 512 ep/hand · {H100}"
     assert (t.row("no_pretrain")["success"], t.row("no_pretrain")["paper"]) == (NOT_RUN, "0.758")
     assert (t.row("mt_raw_a")["success"], t.row("mt_raw_a")["paper"]) == (NOT_RUN, "0.798")
+
+
+def test_runs_trained_on_the_cpu_and_on_a_gpu_get_rows_of_their_own(tmp_path):
+    """Two runs of one recipe, one trained at CPU scale, one on a GPU and evaluated later on the CPU: two rows."""
+    d = tmp_path / "results"
+    d.mkdir()
+    _write(d, "gpu-run", "teacher_eval", *_teacher("025_mug", {"shadow": 0.9}, "g"))
+    _write(d, "cpu-run", "teacher_eval", *_teacher("025_mug", {"shadow": 0.0}, "c", envs=64), device="cpu")
+    _write(d, "gpu-run-eval", "teacher_eval",  # the GPU run's checkpoint evaluated on the CPU: still a GPU run
+           {"object": "025_mug", "episodes_per_hand": 64, "success": {"shadow": 0.8, "leap": 0.7},
+            "checkpoint": "/runs/g/model_99.pt"},
+           {"ckpt": "/runs/g/model_99.pt", "seed": 1, **CROSSDEX}, date="2026-12-21T10:00:00+00:00", device="cpu")
+    results, skipped = load_results(d)
+    main = build_tables(results, skipped)["main"]
+    rows = [dict(zip(main.columns, row)) for row in main.rows if row[:3] == ["state teacher", "crossdex", "025_mug"]]
+    assert [(r["shadow"], r["leap"], r["protocol"].split(" · ")[0]) for r in rows] == [
+        ("0.800", "0.700", "trained on GPU"), ("0.000", NOT_RUN, "trained on CPU")]
 
 
 def test_the_official_test_has_a_main_table_of_its_own(tmp_path):

@@ -260,6 +260,17 @@ def run_recipes(results: Iterable[Result]) -> dict[str, str]:
     return recipes
 
 
+def run_training_devices(results: Iterable[Result]) -> dict[str, str]:
+    """Run -> where it trained, "CPU" or "GPU" ("CPU+GPU" for a run resumed across them), from its training results.
+
+    The main tables keep runs trained at CPU scale out of the rows of GPU-trained runs of the same recipe."""
+    where: dict[str, set[str]] = defaultdict(set)
+    for r in results:
+        if "iters" in r.config:
+            where[r.run].add("CPU" if r.device == "cpu" else "GPU")
+    return {run: "+".join(sorted(devices)) for run, devices in where.items()}
+
+
 def training_aids(r: Result) -> str | None:
     """The non-paper training aids of a run (start states, arm action, reward, scene and PPO overrides), or None."""
     def overrides(key: str) -> dict:
@@ -343,6 +354,7 @@ class Tabulator:
         self.paper = paper_numbers()
         self.train, self.test = paper_order(train_hand_names()), paper_order(test_hand_names())
         self.recipes = run_recipes(self.results)
+        self.trained_on = run_training_devices(self.results)
         firsts: dict[str, str] = {}
         for r in sorted(self.results, key=lambda r: r.date):
             firsts.setdefault(self.recipe(r), r.date)
@@ -386,10 +398,12 @@ class Tabulator:
         return out
 
     # -------------------------------------------------------------------------------------- main results
-    def _hand_row(self, policy: str, method: str, objects: str, recipe: str, pooled: Pooled) -> list[str]:
+    def _hand_row(self, policy: str, method: str, objects: str, recipe: str, pooled: Pooled,
+                  trained_on: str | None = None) -> list[str]:
+        where = f"trained on {trained_on} · " if trained_on and pooled.results else ""
         return [policy, method, objects, recipe, *[hand_cell(pooled, h) for h in self.train],
                 hand_mean(pooled, self.train), *[hand_cell(pooled, h) for h in self.test],
-                hand_mean(pooled, self.test), protocol(pooled.results)]
+                hand_mean(pooled, self.test), where + protocol(pooled.results)]
 
     def _paper_row(self, policy: str, entry: dict) -> list[str]:
         return [f"{policy}, {PAPER}", "crossdex", entry["objects"], "as reported", *[DASH] * len(self.train),
@@ -410,16 +424,21 @@ class Tabulator:
                                                                                  "student")):
             for method in method_names():
                 grouped = self.by_recipe(self.select(kind, method, rule))
-                for recipe, results in grouped:
-                    by_objects = group_by(results, lambda r: r.objects)
-                    pools = []
-                    for objects in sorted(by_objects):
-                        pools.append(pool_runs(by_objects[objects]))
-                        t.rows.append(self._hand_row(policy, method, describe_objects(objects), recipe, pools[-1]))
-                    if len(pools) > 1:
-                        t.rows.append(self._hand_row(policy, method, f"mean of {len(pools)} object sets"
-                                                     if kind == "student_eval" else f"mean of {len(pools)} objects",
-                                                     recipe, mean_over(pools)))
+                for recipe, recipe_results in grouped:
+                    # runs of one recipe trained on the CPU (tens of envs) and on a GPU (thousands): separate rows
+                    by_device = group_by(recipe_results, lambda r: self.trained_on.get(r.run, ""))
+                    for trained_on in sorted(by_device, key=lambda d: (d != "GPU", d)):
+                        by_objects = group_by(by_device[trained_on], lambda r: r.objects)
+                        pools = []
+                        for objects in sorted(by_objects):
+                            pools.append(pool_runs(by_objects[objects]))
+                            t.rows.append(self._hand_row(policy, method, describe_objects(objects), recipe, pools[-1],
+                                                         trained_on))
+                        if len(pools) > 1:
+                            t.rows.append(self._hand_row(policy, method, f"mean of {len(pools)} object sets"
+                                                         if kind == "student_eval" else
+                                                         f"mean of {len(pools)} objects", recipe, mean_over(pools),
+                                                         trained_on))
                 if not grouped:
                     t.rows.append(self._hand_row(policy, method, DASH, DASH, Pooled({}, [])))
             t.rows.append(self._paper_row(policy, self.paper["main"][paper]))
