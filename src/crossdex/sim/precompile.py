@@ -1,11 +1,12 @@
 """Compile the kernels of several MuJoCo Warp models at once, before their first step.
 
-Warp compiles a module the first time one of its kernels is launched, one module after the other: a fresh GPU machine
-spent about 400 s in the first step of the four training hands. :func:`compile_kernels` first runs each model's step
-as a *record pass* in which ``Module.load`` notes (module, device, block_dim) and returns nothing (which makes
-``wp.launch`` return without launching), then loads every noted module from a thread pool, as ``wp.force_load``
-does with ``max_workers``. Compilation runs in native code without the GIL, so the modules compile in parallel. A
-module the record pass missed is still compiled by the real step, as before.
+Warp compiles a module the first time one of its kernels is launched, one module after the other: on a fresh H200
+machine the mug scene of the four training hands compiled 81 modules in 294 s. :func:`compile_kernels` first runs
+each model's step as a *record pass* in which ``Module.load`` notes (module, device, block_dim) and returns nothing
+(which makes ``wp.launch`` return without launching), then loads every noted module from a thread pool, as
+``wp.force_load`` does with ``max_workers``. Compilation runs in native code without the GIL, so the modules compile
+in parallel (docs/scene.md has what that gained). A module the record pass missed is still compiled by the real
+step, as before.
 """
 
 from __future__ import annotations
