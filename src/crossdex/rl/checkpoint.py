@@ -14,6 +14,7 @@ import torch
 from crossdex.errors import CrossDexError
 
 POLICY_KEYS = ("actor_state_dict", "student_state_dict")  # a teacher (rsl-rl PPO) or a distilled student
+OPTIMIZER_KEYS = ("optimizer_state_dict",)  # what a resume needs beyond the weights (slim_checkpoint drops it)
 
 
 class CheckpointError(CrossDexError):
@@ -73,6 +74,14 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | 
         keys = sorted(data) if isinstance(data, dict) else type(data).__name__
         raise CheckpointError(f"checkpoint {path} lacks iter and one of {', '.join(POLICY_KEYS)} (has {keys})")
     return data
+
+
+def slim_checkpoint(path: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """Write ``path`` without its optimizer state to ``out`` (atomically): the weights, iteration and infos that
+    evaluation, distillation and finetuning read, in a third of the size (15 MB for a teacher instead of 45), so a
+    device call's 64 MiB can bring back several. It cannot resume training (the optimizer state is gone)."""
+    ckpt = load_checkpoint(path)
+    return atomic_save({k: v for k, v in ckpt.items() if k not in OPTIMIZER_KEYS}, out)
 
 
 def split_file(path: str | os.PathLike, out_dir: str | os.PathLike, part_bytes: int = 15 * 2**20) -> list[Path]:

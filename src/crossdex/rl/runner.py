@@ -13,7 +13,8 @@ from rsl_rl.utils import LogWriter
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.errors import ConfigError
 from crossdex.rl import distributed
-from crossdex.rl.checkpoint import atomic_save, checkpoint_run_id, load_checkpoint, new_run_id, prune_checkpoints
+from crossdex.rl.checkpoint import (OPTIMIZER_KEYS, CheckpointError, atomic_save, checkpoint_run_id, load_checkpoint,
+                                   new_run_id, prune_checkpoints)
 from crossdex.rl.env_settings import env_infos
 
 
@@ -109,6 +110,10 @@ class CrossDexRunner(OnPolicyRunner):
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict | None:
         loaded = load_checkpoint(path, map_location=map_location)
+        wants_optimizer = load_cfg is None or load_cfg.get("optimizer")
+        if wants_optimizer and not all(k in loaded for k in OPTIMIZER_KEYS):
+            raise CheckpointError(f"checkpoint {path} has no optimizer state (a slim checkpoint): it can be "
+                                  f"evaluated, distilled or finetuned from, not resumed")
         if self.alg.load(loaded, load_cfg, strict):
             # The saved iteration was completed: continue with the next one.
             self.current_learning_iteration = int(loaded["iter"]) + 1
