@@ -9,7 +9,8 @@ import pytest
 import torch
 
 from crossdex.errors import ConfigError
-from crossdex.rl.checkpoint import CheckpointError, join_parts, load_checkpoint, prune_checkpoints, split_file
+from crossdex.rl.checkpoint import (CheckpointError, join_parts, load_checkpoint, prune_checkpoints, slim_checkpoint,
+                                   split_file)
 from crossdex.rl.train_teacher import latest_checkpoint, main
 
 ARGS = ["--object", "box", "--hands", "allegro,ability", "--envs", "16", "--device", "cpu", "--eval-episodes", "4",
@@ -125,6 +126,31 @@ def test_split_and_join_round_trip(trained, tmp_path):
     joined = join_parts(parts[0], tmp_path / "joined.pt")
     assert joined.read_bytes() == ckpt.read_bytes()
     assert load_checkpoint(joined)["iter"] == load_checkpoint(ckpt)["iter"]
+
+
+def test_slim_checkpoint_keeps_the_weights_and_refuses_a_resume(trained, tmp_path):
+    root, _ = trained
+    ckpt = latest_checkpoint(root / "run")
+    run = tmp_path / "run"
+    slim = slim_checkpoint(ckpt, run / ckpt.name)
+    full, small = load_checkpoint(ckpt), load_checkpoint(slim)
+    assert "optimizer_state_dict" in full and "optimizer_state_dict" not in small
+    assert small["iter"] == full["iter"] and small["infos"] == full["infos"]
+    for key in ("actor_state_dict", "critic_state_dict"):
+        assert all(torch.equal(full[key][n], small[key][n]) for n in full[key])
+    assert slim.stat().st_size < 0.6 * ckpt.stat().st_size
+    with pytest.raises(CheckpointError, match=r"has no optimizer state \(a slim checkpoint\)"):
+        main([*ARGS, "--iters", str(full["iter"] + 2), "--run-dir", str(run), "--resume", "--no-record"])
+
+
+def test_training_time_is_cut_to_the_stop_time():
+    from crossdex.rl.train_teacher import training_seconds
+
+    assert training_seconds(None, None, 100.0) is None
+    assert training_seconds(2.0, None, 100.0) == 120.0
+    assert training_seconds(2.0, 160.0, 100.0) == 60.0  # the stop time comes first
+    assert training_seconds(None, 400.0, 100.0) == 300.0
+    assert training_seconds(1.0, 50.0, 100.0) == 0.0  # already past it
 
 
 def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):

@@ -54,6 +54,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true")
     p.add_argument("--time-limit", type=float, default=None,
                    help="minutes of training at most (checked between checkpoint chunks); evaluation comes after")
+    p.add_argument("--stop-at", type=float, default=None, metavar="UNIX_TIME",
+                   help="stop training by this wall-clock time (seconds since the epoch) if that comes before "
+                        "--time-limit, whatever the env's set-up (kernel compilation) took; evaluation comes after")
     p.add_argument("--save-interval", type=int, default=None)
     p.add_argument("--resume-with-new-settings", action="store_true",
                    help="resume although --env/--scene settings differ from the checkpoint's (e.g. a reward change)")
@@ -156,6 +159,14 @@ def export_artifacts(args: argparse.Namespace, runner: CrossDexRunner, env: Gras
     return out
 
 
+def training_seconds(time_limit_min: float | None, stop_at: float | None, now: float) -> float | None:
+    """The training time left: ``--time-limit`` minutes, cut to what is left until ``--stop-at`` (None: no limit)."""
+    limits = [60 * time_limit_min] if time_limit_min is not None else []
+    if stop_at is not None:
+        limits.append(max(0.0, stop_at - now))
+    return min(limits) if limits else None
+
+
 def resume_checkpoint(run_dir: Path) -> Path:
     """Rank 0's newest checkpoint, the same path on every rank."""
     ckpt = distributed.broadcast_object(latest_checkpoint(run_dir) if distributed.is_main_process() else None)
@@ -235,7 +246,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         if info.is_main:
             print(f"resumed from {ckpt} at iteration {runner.current_learning_iteration}")
     t_train = time.time()
-    runner.learn_until(args.iters, None if args.time_limit is None else 60 * args.time_limit,
+    runner.learn_until(args.iters, training_seconds(args.time_limit, args.stop_at, t_train),
                        chunk=train_cfg["save_interval"])
     train_wall = time.time() - t_train
     iterations = runner.current_learning_iteration + 1
