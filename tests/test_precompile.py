@@ -10,7 +10,7 @@ from warp._src.context import Module
 
 from crossdex.scene.config import load_scene_cfg
 from crossdex.sim import WarpSim
-from crossdex.sim.precompile import recording_loads, setup_together
+from crossdex.sim.precompile import load_order, recording_loads, setup_together
 
 NWORLD = 4
 
@@ -31,6 +31,13 @@ def test_recording_launches_nothing_and_notes_the_module():
     wp.launch(_fill_ones, dim=8, inputs=[out], device="cpu")  # the patch is gone: launches run again
     assert out.numpy().sum() == 8.0
     assert wp.get_suggested_block_size is original_query and Module.load is original_load
+
+
+def test_load_order_is_a_permutation_that_differs_between_processes():
+    requests = {(_fill_ones.module, "cpu", b) for b in range(1, 41)}
+    first, again, other = load_order(requests, 11), load_order(requests, 11), load_order(requests, 12)
+    assert sorted(first, key=lambda r: r[2]) == sorted(requests, key=lambda r: r[2])
+    assert first == again and first != other  # one order per process id
 
 
 def _make_sims(defer: bool) -> list[WarpSim]:

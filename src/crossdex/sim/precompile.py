@@ -12,6 +12,7 @@ step, as before.
 from __future__ import annotations
 
 import os
+import random
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -75,9 +76,18 @@ def recording_loads(requests: set[LoadRequest]) -> Iterator[None]:
         Module.load, wp.capture_while, wp.capture_if, wp.get_suggested_block_size = originals
 
 
+def load_order(requests: set[LoadRequest], seed: int) -> list[LoadRequest]:
+    """The requests in an order shuffled by ``seed`` (the process id): processes that start together on one kernel
+    cache (teachers of several objects sharing a GPU) then compile different modules first and find each other's
+    in the cache, instead of all compiling the same module at the same time."""
+    jobs = sorted(requests, key=lambda r: (r[0].name, r[1], r[2] or 0))
+    random.Random(seed).shuffle(jobs)
+    return jobs
+
+
 def load_in_parallel(requests: set[LoadRequest], workers: int) -> None:
     """Load (compiling where the kernel cache lacks them) the requested module variants from ``workers`` threads."""
-    jobs = sorted(requests, key=lambda r: (r[0].name, r[1], r[2] or 0))
+    jobs = load_order(requests, os.getpid())
     if workers <= 1:
         for module, device, block_dim in jobs:
             module.load(device, block_dim)
