@@ -22,20 +22,7 @@
 set -uo pipefail
 t0=$(date +%s)
 elapsed() { echo $(( $(date +%s) - t0 )); }
-mkdir -p $HOME/stage
-for p in .devwheels/x*/part.*; do [ -e "$p" ] && cp "$p" $HOME/stage/; done  # a part carried in this call
-if ls $HOME/stage/part.* > /dev/null 2>&1; then
-  mkdir -p $HOME/site
-  cat $HOME/stage/part.* | python3 -c "import sys, tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz')\
-.extractall(sys.argv[1], filter='fully_trusted')" $HOME/site && rm -f $HOME/stage/part.*
-  echo "site unpacked: $(elapsed) s"
-fi
-export WARP_CACHE_PATH=$HOME/warpcache  # the teacher's cache (run.sh): its kernels are the bench's
-for p in .devkernels/part.*; do [ -e "$p" ] && mkdir -p $HOME/wcstage && cp "$p" $HOME/wcstage/; done
-if ls $HOME/wcstage/part.* > /dev/null 2>&1; then  # kernels compiled in an earlier session (same warp, sm_90)
-  cat $HOME/wcstage/part.* | tar xJ -C $HOME && rm -rf $HOME/wcstage
-  echo "kernel cache unpacked: $(du -sh $WARP_CACHE_PATH | cut -f1), $(elapsed) s"
-fi
+source tools/device/unpack.sh  # the site and an earlier kernel cache
 bench=(bash tools/device/run.sh bench --steps 100 --object "${OBJ:-025_mug}")
 fewer=(substeps=2 "contact_solref=[0.02,1.0]" stream_per_model=true)
 left() { echo $(( $1 - $(elapsed) )); }

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Start teachers of several objects side by side on one GPU machine, in the background, so that they run on across
+# calls (a process in its own session outlives the call that started it while the machine stays warm), then watch
+# them until the call's time is up (tools/device/watch.sh). Run from the tree root after the wheel-part calls, in a
+# call that carries .devassets and the last wheel part; the jobs run from a copy of the tree in ~/work, so later
+# calls need not carry anything for them.
+# usage: OBJS="006_mustard_bottle 031_spoon" STOP_IN=1260 LIMIT=560 bash tools/device/launch.sh [train_teacher args]
+#   OBJS     one teacher each (8192 envs, fresh, evaluated on every hand after training; run.sh teacher)
+#   STOP_IN  seconds from now at which every teacher stops training (train_teacher --stop-at), however long its
+#            kernels took to compile; its evaluation comes after (HARD = STOP_IN + EVAL_S kills a job that hangs)
+#   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
+#   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
+# Each job writes to ~/out/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done); watch.sh copies them
+# into $OUT.
+set -uo pipefail
+t0=$(date +%s)
+elapsed() { echo $(( $(date +%s) - t0 )); }
+: "${LIMIT:?set LIMIT, the seconds this call may use}"
+source tools/device/unpack.sh  # the site and an earlier kernel cache
+work=$HOME/work
+if [ -d .devassets ]; then  # a snapshot of the tree and assets for the background jobs
+  rm -rf $work && mkdir -p $work
+  tar cf - --exclude=./.devwheels --exclude=./.devkernels --exclude=./.git . | tar xf - -C $work
+fi
+start_job() {  # name, then the run.sh arguments: in its own session, output in ~/bg-<name>.log, rc in ~/out/<name>/rc
+  local name=$1; shift
+  mkdir -p $HOME/out/$name && rm -f $HOME/out/$name/rc
+  (cd $work && OUT=$HOME/out/$name DEVASSETS=$work/.devassets setsid nohup bash -c \
+    'bash tools/device/run.sh "$@"; echo $? > $OUT/rc' run "$@" > $HOME/bg-$name.log 2>&1 < /dev/null &)
+  echo "started $name: run.sh $*"
+}
+stop_at=$(( $(date +%s) + ${STOP_IN:-1200} ))
+for o in ${OBJS:-}; do
+  HARD=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} )) SLIM=1 SAVE=${SAVE:-25} start_job $o teacher $o 600 fresh train+test \
+    --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "$@"
+done
+if [ -n "${EVAL_CKPT:-}" ]; then
+  mkdir -p $HOME/ckpt-in && cp "$EVAL_CKPT" $HOME/ckpt-in/
+  HARD=${EVAL_S:-420} start_job ${EVAL_NAME:-eval} eval ${EVAL_NAME:-eval} $HOME/ckpt-in/$(basename "$EVAL_CKPT") \
+    forced_lift,consecutive --hands all --envs-per-hand ${EPISODES:-512} --episodes ${EPISODES:-512}
+fi
+echo "launched: $(elapsed) s; training stops at $(date -u -d @$stop_at +%H:%M:%S) UTC"
+WAIT=$(( LIMIT - $(elapsed) )) bash tools/device/watch.sh

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Watch the background jobs of tools/device/launch.sh for WAIT seconds or until all of them are done, printing each
+# one's progress every minute; then copy what the finished ones wrote (~/out/<name>/: run-<name>.tgz, slim
+# checkpoint) into $OUT, those of COLLECT only if it is set (names; $OUT brings back 64 MiB, four slim teachers
+# and their archives about 62 MB), each at most once (~/out/<name>/collected).
+# usage: WAIT=580 [COLLECT="031_spoon 054_softball"] bash tools/device/watch.sh
+set -uo pipefail
+t0=$(date +%s)
+names=$(cd $HOME/out 2>/dev/null && ls)
+[ -n "$names" ] || { echo "no jobs in ~/out"; exit 1; }
+report() {
+  for n in $names; do
+    if [ -e $HOME/out/$n/rc ]; then echo "[$n] done, rc=$(cat $HOME/out/$n/rc)"; continue; fi
+    log=$(ls -t $HOME/train-$n-*.log $HOME/eval-$n-*.log 2>/dev/null | head -1)
+    [ -n "$log" ] || { echo "[$n] starting"; continue; }
+    last() { grep -a -E "$1" $log | tail -${2:-1} | sed 's/\x1b\[[0-9;]*m//g' | tr -s ' ' | tr '\n' ' '; }
+    it=$(last "Learning iteration")
+    [ -n "$it" ] || { echo "[$n] $(tail -c 240 $log | tr '\n' ' ' | tr -s ' ')"; continue; }
+    echo "[$n] $it|$(last "Iteration time:")|$(last "Collection time:")|$(last "Success/" 4)"
+  done
+}
+all_done() { for n in $names; do [ -e $HOME/out/$n/rc ] || return 1; done; }
+while [ $(( $(date +%s) - t0 )) -lt "${WAIT:-560}" ] && ! all_done; do
+  echo "--- $(( $(date +%s) - t0 )) s, GPU: $(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader)"
+  report
+  rem=$(( ${WAIT:-560} - ($(date +%s) - t0) )); [ "$rem" -gt 0 ] && sleep $(( rem < 60 ? rem : 60 ))
+done
+echo "--- $(( $(date +%s) - t0 )) s"; report
+for n in ${COLLECT:-$names}; do
+  d=$HOME/out/$n
+  if [ -e $d/rc ] && [ ! -e $d/collected ]; then
+    cp $d/*.tgz $d/*-slim.pt $OUT/ 2>/dev/null; touch $d/collected; echo "collected $n: $(ls $d | tr '\n' ' ')"
+  fi
+done
+grep -h -E "Error|Traceback|^success|^result:" $HOME/bg-*.log $HOME/train-*.log 2>/dev/null | tail -12
+ls -la $OUT
