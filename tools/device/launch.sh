@@ -18,9 +18,10 @@ elapsed() { echo $(( $(date +%s) - t0 )); }
 : "${LIMIT:?set LIMIT, the seconds this call may use}"
 source tools/device/unpack.sh  # the site and an earlier kernel cache
 work=$HOME/work
-if [ -d .devassets ]; then  # a snapshot of the tree and assets for the background jobs
-  rm -rf $work && mkdir -p $work
-  tar cf - --exclude=./.devwheels --exclude=./.devkernels --exclude=./.git . | tar xf - -C $work
+if [ ! -d $work/.devassets ]; then  # a snapshot of the tree and assets for the background jobs (once: later calls
+  [ -d .devassets ] || { echo "no .devassets: carry it in the first launch call" >&2; exit 1; }  # add jobs to it)
+  mkdir -p $work
+  tar cf - --exclude=./.devwheels --exclude=./.devkernels --exclude=./.devckpt --exclude=./.devslim --exclude=./.git . | tar xf - -C $work
 fi
 start_job() {  # name, then the run.sh arguments: in its own session, output in ~/bg-<name>.log, rc in ~/out/<name>/rc
   local name=$1; shift

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Watch the background jobs of tools/device/launch.sh for WAIT seconds or until all of them are done, printing each
 # one's progress every minute; then copy what the finished ones wrote (~/out/<name>/: run-<name>.tgz, slim
-# checkpoint) into $OUT, those of COLLECT only if it is set (names; $OUT brings back 64 MiB, four slim teachers
-# and their archives about 62 MB), each at most once (~/out/<name>/collected).
+# checkpoint) into $OUT, those of COLLECT only if it is set (names), each at most once (~/out/<name>/collected) and
+# no more than MAX_MB (62) in all: $OUT brings back 64 MiB, about four slim teachers with their archives.
 # usage: WAIT=580 [COLLECT="031_spoon 054_softball"] bash tools/device/watch.sh
 set -uo pipefail
 t0=$(date +%s)
@@ -26,9 +26,13 @@ while [ $(( $(date +%s) - t0 )) -lt "${WAIT:-560}" ] && ! all_done; do
   rem=$(( ${WAIT:-560} - ($(date +%s) - t0) )); [ "$rem" -gt 0 ] && sleep $(( rem < 60 ? rem : 60 ))
 done
 echo "--- $(( $(date +%s) - t0 )) s"; report
+room=$(( ${MAX_MB:-62} * 1048576 ))  # what $OUT may still bring back
 for n in ${COLLECT:-$names}; do
   d=$HOME/out/$n
   if [ -e $d/rc ] && [ ! -e $d/collected ]; then
+    size=$(cat $d/*.tgz $d/*-slim.pt 2>/dev/null | wc -c)
+    if [ "$size" -gt "$room" ]; then echo "not collected $n ($size bytes): \$OUT is full, watch again"; continue; fi
+    room=$(( room - size ))
     cp $d/*.tgz $d/*-slim.pt $OUT/ 2>/dev/null; touch $d/collected; echo "collected $n: $(ls $d | tr '\n' ' ')"
   fi
 done
