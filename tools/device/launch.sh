@@ -9,6 +9,7 @@
 #   STOP_IN  seconds from now at which every teacher stops training (train_teacher --stop-at), however long its
 #            kernels took to compile; its evaluation comes after (HARD = STOP_IN + EVAL_S kills a job that hangs)
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
+#   CHECK=1: also check the CUDA-graph step (run.sh check: 1024 envs, the mug, against the eager step)
 #   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
 # Each job writes to ~/out/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done); watch.sh copies them
 # into $OUT.
@@ -39,6 +40,9 @@ if [ -n "${EVAL_CKPT:-}" ]; then
   mkdir -p $HOME/ckpt-in && cp "$EVAL_CKPT" $HOME/ckpt-in/
   HARD=${EVAL_S:-420} start_job ${EVAL_NAME:-eval} eval ${EVAL_NAME:-eval} $HOME/ckpt-in/$(basename "$EVAL_CKPT") \
     forced_lift,consecutive --hands all --envs-per-hand ${EPISODES:-512} --episodes ${EPISODES:-512}
+fi
+if [ "${CHECK:-0}" = 1 ]; then  # the CUDA-graph step against the eager one (tools/check_step_graph.py, a JSON)
+  HARD=${EVAL_S:-420} start_job step-graph-check check --envs 1024 --steps 48 --object 025_mug
 fi
 echo "launched: $(elapsed) s; training stops at $(date -u -d @$stop_at +%H:%M:%S) UTC"
 WAIT=$(( LIMIT - $(elapsed) )) bash tools/device/watch.sh

@@ -11,7 +11,7 @@ names=$(cd $HOME/out 2>/dev/null && ls)
 report() {
   for n in $names; do
     if [ -e $HOME/out/$n/rc ]; then echo "[$n] done, rc=$(cat $HOME/out/$n/rc)"; continue; fi
-    log=$(ls -t $HOME/train-$n-*.log $HOME/eval-$n-*.log 2>/dev/null | head -1)
+    log=$(ls -t $HOME/train-$n-*.log $HOME/eval-$n-*.log $HOME/out/$n/*.log 2>/dev/null | head -1)
     [ -n "$log" ] || { echo "[$n] starting"; continue; }
     last() { grep -a -E "$1" $log | tail -${2:-1} | sed 's/\x1b\[[0-9;]*m//g' | tr -s ' ' | tr '\n' ' '; }
     it=$(last "Learning iteration")
@@ -30,6 +30,8 @@ room=$(( ${MAX_MB:-62} * 1048576 ))  # what $OUT may still bring back
 for n in ${COLLECT:-$names}; do
   d=$HOME/out/$n
   if [ -e $d/rc ] && [ ! -e $d/collected ]; then
+    others=$(cd $d && ls | grep -v -E '^(rc|collected)$|\.tgz$|\.pt$')  # e.g. a check's results/ and log
+    [ -n "$others" ] && tar czf $d/out-$n.tgz -C $d $others
     size=$(cat $d/*.tgz $d/*-slim.pt 2>/dev/null | wc -c)
     if [ "$size" -gt "$room" ]; then echo "not collected $n ($size bytes): \$OUT is full, watch again"; continue; fi
     room=$(( room - size ))
