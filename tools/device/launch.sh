@@ -27,8 +27,10 @@ fi
 start_job() {  # name, then the run.sh arguments: in its own session, output in ~/bg-<name>.log, rc in ~/out/<name>/rc
   local name=$1; shift
   mkdir -p $HOME/out/$name && rm -f $HOME/out/$name/rc
-  (cd $work && OUT=$HOME/out/$name DEVASSETS=$work/.devassets setsid nohup bash -c \
-    'bash tools/device/run.sh "$@"; echo $? > $OUT/rc' run "$@" > $HOME/bg-$name.log 2>&1 < /dev/null &)
+  # the redirections on the subshell itself: nothing of it may hold this call's output open (the device tool waits
+  # for that, so a job holding it would hold the call until the job ends)
+  (cd $work && OUT=$HOME/out/$name DEVASSETS=$work/.devassets exec setsid nohup bash -c \
+    'bash tools/device/run.sh "$@"; echo $? > $OUT/rc' run "$@") > $HOME/bg-$name.log 2>&1 < /dev/null &
   echo "started $name: run.sh $*"
 }
 stop_at=$(( $(date +%s) + ${STOP_IN:-1200} ))
