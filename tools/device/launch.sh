@@ -11,8 +11,9 @@
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
 #   CHECK=1: also check the CUDA-graph step (run.sh check: 1024 envs, the mug, against the eager step)
 #   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
-# Each job writes to ~/out/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done); watch.sh copies them
-# into $OUT.
+# Each job writes to ~/jobs/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done; not ~/out, which on the
+# machine is $OUT itself and emptied before every call); watch.sh copies them into $OUT.
+# Chain the calls: the machine is given back (and the jobs with it) after 30 s without one.
 set -uo pipefail
 t0=$(date +%s)
 elapsed() { echo $(( $(date +%s) - t0 )); }
@@ -24,12 +25,12 @@ if [ ! -d $work/.devassets ]; then  # a snapshot of the tree and assets for the 
   mkdir -p $work
   tar cf - --exclude=./.devwheels --exclude=./.devkernels --exclude=./.devckpt --exclude=./.devslim --exclude=./.git . | tar xf - -C $work
 fi
-start_job() {  # name, then the run.sh arguments: in its own session, output in ~/bg-<name>.log, rc in ~/out/<name>/rc
+start_job() {  # name, then the run.sh arguments: in its own session, output in ~/bg-<name>.log, rc in ~/jobs/<name>/rc
   local name=$1; shift
-  mkdir -p $HOME/out/$name && rm -f $HOME/out/$name/rc
+  mkdir -p $HOME/jobs/$name && rm -f $HOME/jobs/$name/rc
   # the redirections on the subshell itself: nothing of it may hold this call's output open (the device tool waits
   # for that, so a job holding it would hold the call until the job ends)
-  (cd $work && OUT=$HOME/out/$name DEVASSETS=$work/.devassets exec setsid nohup bash -c \
+  (cd $work && OUT=$HOME/jobs/$name DEVASSETS=$work/.devassets exec setsid nohup bash -c \
     'bash tools/device/run.sh "$@"; echo $? > $OUT/rc' run "$@") > $HOME/bg-$name.log 2>&1 < /dev/null &
   echo "started $name: run.sh $*"
 }

@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # Watch the background jobs of tools/device/launch.sh for WAIT seconds or until all of them are done, printing each
-# one's progress every minute; then copy what the finished ones wrote (~/out/<name>/: run-<name>.tgz, slim
-# checkpoint) into $OUT, those of COLLECT only if it is set (names), each at most once (~/out/<name>/collected) and
+# one's progress every minute; then copy what the finished ones wrote (~/jobs/<name>/: run-<name>.tgz, slim
+# checkpoint) into $OUT, those of COLLECT only if it is set (names), each at most once (~/jobs/<name>/collected) and
 # no more than MAX_MB (62) in all: $OUT brings back 64 MiB, about four slim teachers with their archives.
 # usage: WAIT=580 [COLLECT="031_spoon 054_softball"] bash tools/device/watch.sh
 set -uo pipefail
 t0=$(date +%s)
-names=$(cd $HOME/out 2>/dev/null && ls)
-[ -n "$names" ] || { echo "no jobs in ~/out"; exit 1; }
+names=$(cd $HOME/jobs 2>/dev/null && ls)
+[ -n "$names" ] || { echo "no jobs in ~/jobs"; exit 1; }
 report() {
   for n in $names; do
-    if [ -e $HOME/out/$n/rc ]; then echo "[$n] done, rc=$(cat $HOME/out/$n/rc)"; continue; fi
-    log=$(ls -t $HOME/train-$n-*.log $HOME/eval-$n-*.log $HOME/out/$n/*.log 2>/dev/null | head -1)
+    if [ -e $HOME/jobs/$n/rc ]; then echo "[$n] done, rc=$(cat $HOME/jobs/$n/rc)"; continue; fi
+    log=$(ls -t $HOME/train-$n-*.log $HOME/eval-$n-*.log $HOME/jobs/$n/*.log 2>/dev/null | head -1)
     [ -n "$log" ] || { echo "[$n] starting"; continue; }
     last() { grep -a -E "$1" $log | tail -${2:-1} | sed 's/\x1b\[[0-9;]*m//g' | tr -s ' ' | tr '\n' ' '; }
     it=$(last "Learning iteration")
@@ -19,7 +19,7 @@ report() {
     echo "[$n] $it|$(last "Iteration time:")|$(last "Collection time:")|$(last "Success/" 4)"
   done
 }
-all_done() { for n in $names; do [ -e $HOME/out/$n/rc ] || return 1; done; }
+all_done() { for n in $names; do [ -e $HOME/jobs/$n/rc ] || return 1; done; }
 while [ $(( $(date +%s) - t0 )) -lt "${WAIT:-560}" ] && ! all_done; do
   echo "--- $(( $(date +%s) - t0 )) s, GPU: $(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader)"
   report
@@ -28,7 +28,7 @@ done
 echo "--- $(( $(date +%s) - t0 )) s"; report
 room=$(( ${MAX_MB:-62} * 1048576 ))  # what $OUT may still bring back
 for n in ${COLLECT:-$names}; do
-  d=$HOME/out/$n
+  d=$HOME/jobs/$n
   if [ -e $d/rc ] && [ ! -e $d/collected ]; then
     others=$(cd $d && ls | grep -v -E '^(rc|collected)$|\.tgz$|\.pt$')  # e.g. a check's results/ and log
     [ -n "$others" ] && tar czf $d/out-$n.tgz -C $d $others
