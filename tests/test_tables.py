@@ -62,7 +62,8 @@ def tables(tmp_path):
                                                  "arm_action": "delta", "success_rule": "cumulative",
                                                  "reward": {"fall_penalty": 10.0},
                                                  "reset_arm_noise_unit": "range"},
-                                                 scene_overrides={"friction": [1.0, 0.005, 0.0001]},
+                                                 scene_overrides={"friction": [1.0, 0.005, 0.0001],
+                                                                  "stream_per_model": True},  # speed: not named
                                                  ppo_overrides={"runner.arm_init_std": 0.1}), device="cpu")
     _write(d, "t-mustard", "teacher_eval", *_teacher("006_mustard_bottle", {"shadow": 0.95}, "h"))  # paper recipe
     _write(d, "t-mug-i-eval", "teacher_eval",  # an evaluation that names its checkpoint's training overrides

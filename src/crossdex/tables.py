@@ -25,6 +25,7 @@ from crossdex.hands import test_hand_names, train_hand_names
 from crossdex.paths import CFG_DIR, REPO_ROOT
 from crossdex.rl.baselines import ablation_choices, ablation_values, infer_method, method_names, method_overrides, \
     variant_keys
+from crossdex.scene.config import RUN_SCENE_KEYS
 
 NOT_RUN = "not run"
 DASH = "—"
@@ -287,7 +288,7 @@ def training_aids(r: Result) -> str | None:
     aids += [f"success_rule {env['success_rule']}"] if env.get("success_rule", "consecutive") != "consecutive" else []
     aids += [f"{k} {v}" for k, v in sorted(reward.items())] if isinstance(reward, dict) else []
     aids += [f"{k} {v}" for k, v in sorted(env.items()) if k not in _ENV_AIDS_NAMED]  # e.g. reset_arm_noise_unit
-    aids += [f"{k} {v}" for k, v in sorted(overrides("scene_overrides").items())]
+    aids += [f"{k} {v}" for k, v in sorted(overrides("scene_overrides").items()) if k not in RUN_SCENE_KEYS]
     aids += [f"{k.rsplit('.', 1)[-1]} {v}" for k, v in sorted(overrides("ppo_overrides").items())]
     return ", ".join(aids) or None
 

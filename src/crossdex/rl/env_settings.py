@@ -9,16 +9,13 @@ from typing import Any
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import ConfigError, CrossDexError
-from crossdex.scene.config import load_scene_cfg
+from crossdex.scene.config import RUN_SCENE_KEYS, load_scene_cfg
 
 
 # Env settings that belong to one run, not to the trained policy: an evaluation chooses its own (and starts every
 # episode from the rest pose: start_state_fraction is a training curriculum; log_every is how often it reports).
 RUN_ENV_KEYS = ("num_envs", "hands", "objects", "device", "seed", "success_steps", "allow_standin_retarget",
                 "student_obs", "start_state_fraction", "start_state_stages", "log_every")
-# Scene settings of how fast a run goes on its device, not of the physics: a checkpoint does not keep them, so a run
-# trained with them on a GPU evaluates on the CPU and a resume may turn them on or off.
-RUN_SCENE_KEYS = ("stream_per_model", "step_graph", "compile_workers")
 
 
 def env_overrides_option(items: list[str], run_flags: str) -> dict[str, Any]:

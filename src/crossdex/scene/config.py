@@ -8,6 +8,11 @@ from crossdex.config import check_choice, from_dict, read_yaml
 from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
 
+# Scene settings of how fast a run goes on its device, not of the physics: a checkpoint does not keep them, so a run
+# trained with them on a GPU evaluates on the CPU and a resume may turn them on or off; result tables do not name
+# them as a training aid either.
+RUN_SCENE_KEYS = ("stream_per_model", "step_graph", "compile_workers")
+
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("pyramidal", "elliptic")
 HAND_COLLISIONS = ("mesh", "primitive")
