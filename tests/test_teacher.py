@@ -141,6 +141,11 @@ def test_slim_checkpoint_keeps_the_weights_and_refuses_a_resume(trained, tmp_pat
     assert slim.stat().st_size < 0.6 * ckpt.stat().st_size
     with pytest.raises(CheckpointError, match=r"has no optimizer state \(a slim checkpoint\)"):
         main([*ARGS, "--iters", str(full["iter"] + 2), "--run-dir", str(run), "--resume", "--no-record"])
+    # --init-from continues the run from its weights with a fresh optimizer: same run, iterations counted on
+    done = main([*ARGS, "--iters", str(full["iter"] + 2), "--run-dir", str(tmp_path / "more"), "--init-from",
+                 str(slim), "--no-record", "--results-dir", str(tmp_path)])
+    assert done["metrics"]["iterations"] == full["iter"] + 2 and done["metrics"]["run_id"] == full["infos"]["run_id"]
+    assert json.loads(done["result_path"].read_text())["config"]["init_from"] == str(slim)
 
 
 def test_training_time_is_cut_to_the_stop_time():

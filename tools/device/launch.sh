@@ -8,6 +8,8 @@
 #   OBJS     one teacher each (8192 envs, fresh, evaluated on every hand after training; run.sh teacher)
 #   STOP_IN  seconds from now at which every teacher stops training (train_teacher --stop-at), however long its
 #            kernels took to compile; its evaluation comes after (HARD = STOP_IN + EVAL_S kills a job that hangs)
+#   INIT=1   a teacher whose slim checkpoint <obj>-model_N-slim.pt earlier calls copied to ~/ckpt-in continues that
+#            run (train_teacher --init-from: its weights and iteration count, a fresh optimizer)
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
 #   CHECK=1: also check the CUDA-graph step (run.sh check: 1024 envs, the mug, against the eager step)
 #   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
@@ -36,8 +38,10 @@ start_job() {  # name, then the run.sh arguments: in its own session, output in 
 }
 stop_at=$(( $(date +%s) + ${STOP_IN:-1200} ))
 for o in ${OBJS:-}; do
+  init=(); ck=$(ls -v $HOME/ckpt-in/$o-model_*-slim.pt 2>/dev/null | tail -1)
+  [ "${INIT:-0}" = 1 ] && [ -n "$ck" ] && init=(--init-from $ck)  # continue an earlier session's run
   HARD=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} )) SLIM=1 SAVE=${SAVE:-25} start_job $o teacher $o 600 fresh train+test \
-    --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "$@"
+    --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "${init[@]}" "$@"
 done
 if [ -n "${EVAL_CKPT:-}" ]; then
   mkdir -p $HOME/ckpt-in && cp "$EVAL_CKPT" $HOME/ckpt-in/

@@ -52,6 +52,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="default: runs/teacher/<object>")
     p.add_argument("--resume", action="store_true")
+    p.add_argument("--init-from", type=Path, default=None, metavar="CKPT",
+                   help="continue the run of CKPT (e.g. a slim checkpoint, crossdex.rl.checkpoint.slim_checkpoint) "
+                        "in --run-dir: its weights, iteration count and run id, with a fresh optimizer (Adam's "
+                        "moments and the adaptive learning rate start again); the env settings must match")
     p.add_argument("--time-limit", type=float, default=None,
                    help="minutes of training at most (checked between checkpoint chunks); evaluation comes after")
     p.add_argument("--stop-at", type=float, default=None, metavar="UNIX_TIME",
@@ -86,6 +90,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--dump-rank-state", type=Path, default=None,
                    help="every rank writes its final weights and what it wrote to DIR/rank<r>.pt (sync checks)")
     args = p.parse_args(argv)
+    if args.resume and args.init_from is not None:
+        p.error("--resume and --init-from exclude each other: --resume continues the run folder's own checkpoint")
     try:
         args.eval_rules = [r.strip() for r in args.eval_rules.split(",")]
         for rule in args.eval_rules:
@@ -239,12 +245,14 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
     runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
                             "recipe": args.recipe}
-    if args.resume:
-        ckpt = resume_checkpoint(run_dir)
-        infos = runner.load(str(ckpt), map_location=args.device) or {}
+    if args.resume or args.init_from is not None:
+        ckpt = resume_checkpoint(run_dir) if args.resume else args.init_from
+        load_cfg = None if args.resume else {"actor": True, "critic": True, "iteration": True}
+        infos = runner.load(str(ckpt), load_cfg, map_location=args.device) or {}
         check_resumed_settings(ckpt, infos, env, allow_change=args.resume_with_new_settings)
         if info.is_main:
-            print(f"resumed from {ckpt} at iteration {runner.current_learning_iteration}")
+            how = "resumed" if args.resume else "weights taken (fresh optimizer)"
+            print(f"{how} from {ckpt} at iteration {runner.current_learning_iteration}")
     t_train = time.time()
     runner.learn_until(args.iters, training_seconds(args.time_limit, args.stop_at, t_train),
                        chunk=train_cfg["save_interval"])
@@ -282,7 +290,8 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
               **runner.run_overrides,
               "world_size": info.world_size, "envs_per_rank": args.envs,
               "dist_backend": backend if info.is_distributed else None,
-              "resumed": args.resume, "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
+              "resumed": args.resume, "init_from": None if args.init_from is None else str(args.init_from),
+              "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
     path = write_result("teacher_eval", args.object, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
     if args.dump_rank_state is not None:
