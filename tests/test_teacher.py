@@ -149,7 +149,7 @@ def test_slim_checkpoint_keeps_the_weights_and_refuses_a_resume(trained, tmp_pat
 
 
 def test_training_time_is_cut_to_the_stop_time():
-    from crossdex.rl.train_teacher import training_seconds
+    from crossdex.rl.runner import training_seconds
 
     assert training_seconds(None, None, 100.0) is None
     assert training_seconds(2.0, None, 100.0) == 120.0

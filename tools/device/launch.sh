@@ -11,6 +11,8 @@
 #   INIT=1   a teacher whose slim checkpoint <obj>-model_N-slim.pt earlier calls copied to ~/ckpt-in continues that
 #            run (train_teacher --init-from: its weights and iteration count, a fresh optimizer)
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
+#   DISTILL=objs: also distil those objects' teachers into a student (run.sh distill: teachers trained on this
+#            machine, else slim ones in ~/ckpt-in; DISTILL_ARGS: more train_student arguments)
 #   CHECK=1: also check the CUDA-graph step (run.sh check: 1024 envs, the mug, against the eager step)
 #   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
 # Each job writes to ~/jobs/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done; not ~/out, which on the
@@ -47,6 +49,10 @@ if [ -n "${EVAL_CKPT:-}" ]; then
   mkdir -p $HOME/ckpt-in && cp "$EVAL_CKPT" $HOME/ckpt-in/
   HARD=${EVAL_S:-420} start_job ${EVAL_NAME:-eval} eval ${EVAL_NAME:-eval} $HOME/ckpt-in/$(basename "$EVAL_CKPT") \
     forced_lift,consecutive --hands all --envs-per-hand ${EPISODES:-512} --episodes ${EPISODES:-512}
+fi
+if [ -n "${DISTILL:-}" ]; then  # a student of these objects' teachers (run.sh distill), e.g. "025_mug,054_softball"
+  HARD=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} )) start_job student distill student "$DISTILL" --stop-at $stop_at \
+    ${DISTILL_ARGS:-}
 fi
 if [ "${CHECK:-0}" = 1 ]; then  # the CUDA-graph step against the eager one (tools/check_step_graph.py, a JSON)
   HARD=${EVAL_S:-420} start_job step-graph-check check --envs 1024 --steps 48 --object 025_mug

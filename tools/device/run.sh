@@ -3,6 +3,7 @@
 # usage: [HARD=s] [ENVS=n] [TAG=name] [CKPT_IN=model_N.pt] [SAVE=n] [SLIM=1] bash tools/device/run.sh teacher OBJ
 #          MINUTES [fresh|resume] [EVAL_HANDS] [args]
 #        [HARD=s] bash tools/device/run.sh eval NAME CKPT RULES [eval_cli args]
+#        [HARD=s] [ENVS=n] bash tools/device/run.sh distill NAME OBJS [train_student args]
 #        bash tools/device/run.sh bench [bench_env args...]
 #        bash tools/device/run.sh check [check_step_graph args...]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
@@ -34,6 +35,28 @@ if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-
   done
   tar czf $OUT/run-$NAME.tgz -C $HOME results/$NAME $(cd $HOME && ls eval-$NAME-*.log)
   exit 0
+fi
+if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separated) into $OUT/run-NAME.tgz: each
+  # teacher from ~/runs/<obj>/model_N.pt (trained on this machine) or else ~/ckpt-in/<obj>-model_N-slim.pt
+  NAME=$1; OBJS=$2; shift 2; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR
+  export WARP_CACHE_PATH=$HOME/warpcache
+  experts=$HOME/experts-$NAME.yaml; echo "experts:" > $experts
+  for o in ${OBJS//,/ }; do
+    ck=$(ls -v $HOME/ckpt-in/$o-model_*-slim.pt 2>/dev/null | tail -1)
+    if ! ls $HOME/runs/$o/model_*.pt > /dev/null 2>&1 && [ -n "$ck" ]; then echo "  $o: $ck" >> $experts; fi
+  done
+  grep -q "^  " $experts || echo "experts: {}" > $experts
+  start=$(date +%s); LOG=$HOME/train-$NAME-$start.log
+  timeout ${HARD:-520} python3 -m crossdex.rl.train_student --objects $OBJS --envs ${ENVS:-8192} --iters 100000 \
+    --run-dir $RUN --results-dir $RES_DIR --experts $experts --teacher-runs $HOME/runs "$@" > $LOG 2>&1
+  rc=$?
+  echo "[$NAME] distill rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|result" $LOG | tail -8
+  CK=$(ls -v $RUN/student_*.pt 2>/dev/null | tail -1)  # the newest student, slim, beside the archive
+  [ -n "$CK" ] && python3 -c "import sys; from crossdex.rl.checkpoint import slim_checkpoint
+print(slim_checkpoint(*sys.argv[1:]))" $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt  # no optimizer: ~1/3 the size
+  tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(basename $LOG) \
+    $(basename $experts)
+  exit $rc
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#
 NAME=$OBJ${TAG:+-$TAG}; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR

@@ -28,6 +28,7 @@ from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
+from crossdex.rl.runner import add_stop_at_argument, training_seconds
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
@@ -48,6 +49,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--run-dir", type=Path, default=None, help="default: runs/student/<objects>")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
+    add_stop_at_argument(p)
     p.add_argument("--save-interval", type=int, default=None)
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand (split over the objects)")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default <= 512)")
@@ -145,7 +147,7 @@ def main(argv: list[str] | None = None) -> dict:
         trainer.load(ckpt)
         print(f"resumed from {ckpt} at iteration {trainer.iteration}")
     t_train = time.time()
-    trainer.learn(args.iters, None if args.time_limit is None else 60 * args.time_limit, run_dir)
+    trainer.learn(args.iters, training_seconds(args.time_limit, args.stop_at, t_train), run_dir)
     train_wall = time.time() - t_train
     samples = trainer.iteration * args.envs * cfg.num_steps_per_env
 

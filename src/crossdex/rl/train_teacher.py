@@ -33,7 +33,7 @@ from crossdex.rl.config import load_recipe, load_train_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_outcomes
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
-from crossdex.rl.runner import CrossDexRunner
+from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
 from crossdex.scene.config import load_scene_cfg
 
 
@@ -58,9 +58,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "moments and the adaptive learning rate start again); the env settings must match")
     p.add_argument("--time-limit", type=float, default=None,
                    help="minutes of training at most (checked between checkpoint chunks); evaluation comes after")
-    p.add_argument("--stop-at", type=float, default=None, metavar="UNIX_TIME",
-                   help="stop training by this wall-clock time (seconds since the epoch) if that comes before "
-                        "--time-limit, whatever the env's set-up (kernel compilation) took; evaluation comes after")
+    add_stop_at_argument(p)
     p.add_argument("--save-interval", type=int, default=None)
     p.add_argument("--resume-with-new-settings", action="store_true",
                    help="resume although --env/--scene settings differ from the checkpoint's (e.g. a reward change)")
@@ -163,14 +161,6 @@ def export_artifacts(args: argparse.Namespace, runner: CrossDexRunner, env: Gras
     if strip is not None:
         out["image_strip"] = str(strip)
     return out
-
-
-def training_seconds(time_limit_min: float | None, stop_at: float | None, now: float) -> float | None:
-    """The training time left: ``--time-limit`` minutes, cut to what is left until ``--stop-at`` (None: no limit)."""
-    limits = [60 * time_limit_min] if time_limit_min is not None else []
-    if stop_at is not None:
-        limits.append(max(0.0, stop_at - now))
-    return min(limits) if limits else None
 
 
 def resume_checkpoint(run_dir: Path) -> Path:
