@@ -14,7 +14,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget teacher distill finetune tables eval bench render device-pack clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget teacher teachers distill finetune tables eval bench render device-pack clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -61,6 +61,11 @@ TEACHER_PY = $(if $(filter-out 1,$(GPUS)),NCCL_NVLS_ENABLE=0 $(BIN)/python -m to
 teacher: $(STAMP)
 	$(TEACHER_PY) -m crossdex.rl.train_teacher --object $(OBJ) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \
 		--device $(DEVICE) $(if $(RESUME),--resume,) $(if $(RECIPE),--recipe $(RECIPE),)
+
+teachers: $(STAMP)   # one teacher per object side by side on one device (default the five ablation objects)
+	$(BIN)/python -m crossdex.rl.train_many --objects $(if $(filter command line,$(origin OBJS)),$(OBJS),ycb5) \
+		--hands $(HANDS) --envs $(ENVS) --iters $(ITERS) --device $(DEVICE) $(if $(RECIPE),--recipe $(RECIPE),) \
+		$(if $(MINUTES),--time-limit $(MINUTES),) $(if $(STREAMS),--scene stream_per_model=true,)
 
 distill: $(STAMP)
 	$(BIN)/python -m crossdex.rl.train_student --objects $(OBJS) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \
