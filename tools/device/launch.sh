@@ -39,10 +39,11 @@ start_job() {  # name, then the run.sh arguments: in its own session, output in 
   echo "started $name: run.sh $*"
 }
 stop_at=$(( $(date +%s) + ${STOP_IN:-1200} ))
+train_hard=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} ))  # a training job's cap: to its stop, then its evaluation
 for o in ${OBJS:-}; do
   init=(); ck=$(ls -v $HOME/ckpt-in/$o-model_*-slim.pt 2>/dev/null | tail -1)
   [ "${INIT:-0}" = 1 ] && [ -n "$ck" ] && init=(--init-from $ck)  # continue an earlier session's run
-  HARD=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} )) SLIM=1 SAVE=${SAVE:-25} start_job $o teacher $o 600 fresh train+test \
+  HARD=$train_hard SLIM=1 SAVE=${SAVE:-25} start_job $o teacher $o 600 fresh train+test \
     --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "${init[@]}" "$@"
 done
 if [ -n "${EVAL_CKPT:-}" ]; then
@@ -51,7 +52,7 @@ if [ -n "${EVAL_CKPT:-}" ]; then
     forced_lift,consecutive --hands all --envs-per-hand ${EPISODES:-512} --episodes ${EPISODES:-512}
 fi
 if [ -n "${DISTILL:-}" ]; then  # a student of these objects' teachers (run.sh distill), e.g. "025_mug,054_softball"
-  HARD=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} )) start_job student distill student "$DISTILL" --stop-at $stop_at \
+  HARD=$train_hard start_job student distill student "$DISTILL" --stop-at $stop_at \
     ${DISTILL_ARGS:-}
 fi
 if [ "${CHECK:-0}" = 1 ]; then  # the CUDA-graph step against the eager one (tools/check_step_graph.py, a JSON)

@@ -9,13 +9,18 @@
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
 # ~/runs/OBJ[-TAG]; results, events and log in $OUT/run-OBJ[-TAG].tgz, the newest checkpoint split into 15 MB parts
 # in $OUT/ckpt[-TAG] (SLIM=1: instead, the weights without the optimizer state in one file,
-# $OUT/OBJ[-TAG]-model_N-slim.pt, crossdex.rl.checkpoint.slim_checkpoint). Two runs with different TAGs can share the GPU (an A/B): each gets its own warp kernel cache.
+# $OUT/OBJ[-TAG]-model_N-slim.pt, crossdex.rl.checkpoint.slim_checkpoint). Two runs with different TAGs can share the
+# GPU (an A/B): each gets its own warp kernel cache.
 set -uo pipefail
 export PYTHONPATH=$HOME/site:$PWD/src
 D=${DEVASSETS:-$PWD/.devassets}
 export CROSSDEX_ASSETS=$D/assets CROSSDEX_REFERENCE=$D/reference CROSSDEX_CACHE=$HOME/cache CROSSDEX_COMMIT=$(cat $D/commit)
 mkdir -p $HOME/cache && cp -rn $D/cache/. $HOME/cache/
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
+slim() {  # checkpoint $1 -> $2 without its optimizer state (crossdex.rl.checkpoint.slim_checkpoint, ~1/3 the size)
+  python3 -c "import sys; from crossdex.rl.checkpoint import slim_checkpoint; print(slim_checkpoint(*sys.argv[1:]))" \
+    "$1" "$2"
+}
 mode=$1; shift
 if [ "$mode" = bench ] || [ "$mode" = check ]; then
   # line by line into $OUT/<mode>.log (appended: several runs in one call), so a call cut short still brings back
@@ -52,8 +57,7 @@ if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separ
   rc=$?
   echo "[$NAME] distill rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|result" $LOG | tail -8
   CK=$(ls -v $RUN/student_*.pt 2>/dev/null | tail -1)  # the newest student, slim, beside the archive
-  [ -n "$CK" ] && python3 -c "import sys; from crossdex.rl.checkpoint import slim_checkpoint
-print(slim_checkpoint(*sys.argv[1:]))" $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt  # no optimizer: ~1/3 the size
+  [ -n "$CK" ] && slim $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
   tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(basename $LOG) \
     $(basename $experts)
   exit $rc
@@ -71,11 +75,10 @@ rc=$?
 LOG=$HOME/train-$NAME-$start.log
 echo "[$NAME] train rc=$rc wall=$(( $(date +%s) - start )) s"
 grep -E "Learning iteration|Success/|Episode_Reward/r_(height|fall)|Env/(buffer_overflow|solver_limit)|Mean reward|Total timesteps|Computation" $LOG | tail -${LINES_SHOWN:-24} | sed "s/^/[$NAME] /"
-grep -E "Error|Traceback|^success|^result:|resumed" $LOG | tail -12 | sed "s/^/[$NAME] /"
+grep -E "Error|Traceback|^success|^result:|resumed|weights taken" $LOG | tail -12 | sed "s/^/[$NAME] /"
 CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
 if [ -n "$CK" ] && [ "${SLIM:-0}" = 1 ]; then
-  python3 -c "import sys; from crossdex.rl.checkpoint import slim_checkpoint; print(slim_checkpoint(*sys.argv[1:]))" \
-    $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
+  slim $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
 elif [ -n "$CK" ]; then
   python3 -c "import sys; from crossdex.rl.checkpoint import split_file; print(split_file(sys.argv[1], sys.argv[2]))" \
     $CK $OUT/ckpt${TAG:+-$TAG}

@@ -8,12 +8,12 @@ set -uo pipefail
 t0=$(date +%s)
 names=$(cd $HOME/jobs 2>/dev/null && ls)
 [ -n "$names" ] || { echo "no jobs in ~/jobs"; exit 1; }
+last() { grep -a -E "$1" $log | tail -${2:-1} | sed 's/\x1b\[[0-9;]*m//g' | tr -s ' ' | tr '\n' ' '; }  # of $log
 report() {
   for n in $names; do
     if [ -e $HOME/jobs/$n/rc ]; then echo "[$n] done, rc=$(cat $HOME/jobs/$n/rc)"; continue; fi
     log=$(ls -t $HOME/train-$n-*.log $HOME/eval-$n-*.log $HOME/jobs/$n/*.log 2>/dev/null | head -1)
     [ -n "$log" ] || { echo "[$n] starting"; continue; }
-    last() { grep -a -E "$1" $log | tail -${2:-1} | sed 's/\x1b\[[0-9;]*m//g' | tr -s ' ' | tr '\n' ' '; }
     it=$(last "Learning iteration")
     [ -n "$it" ] || { echo "[$n] $(tail -c 240 $log | tr '\n' ' ' | tr -s ' ')"; continue; }
     echo "[$n] $it|$(last "Iteration time:")|$(last "Collection time:")|$(last "Success/" 4)"
