@@ -52,8 +52,12 @@ def test_distillation_resumes(distilled):
 
     root, args, _ = distilled
     saved = load_checkpoint(newest_checkpoint(root / "student", "student"))
-    resumed = train_student.main([*args, "--iters", "3", "--resume", "--no-teacher-eval", "--eval-hands", "allegro"])
-    assert resumed["metrics"]["iterations"] == 3
+    resumed = train_student.main([*args, "--iters", "3", "--resume", "--no-teacher-eval", "--eval-hands", "allegro",
+                                  "--eval-rules", "forced_lift,consecutive"])
+    m = resumed["metrics"]
+    assert m["iterations"] == 3 and m["success_rule"] == "forced_lift"
+    assert set(m["by_success_rule"]) == {"forced_lift", "consecutive"}
+    assert m["by_success_rule"]["forced_lift"]["success"] == m["success"] and set(m["success"]) == {"allegro"}
     final = load_checkpoint(newest_checkpoint(root / "student", "student"))
     assert final["iter"] == saved["iter"] + 1
     step = lambda c: max(float(s["step"]) for s in c["optimizer_state_dict"]["state"].values())  # noqa: E731

@@ -32,7 +32,7 @@ def teacher(tmp_path_factory):
 def finetuned(teacher):
     root, ckpt = teacher
     out = finetune([*FINETUNE, "--from", str(ckpt), "--iters", "2", "--run-dir", str(root / "ft"),
-                    "--results-dir", str(root / "res")])
+                    "--results-dir", str(root / "res"), "--eval-rules", "forced_lift,consecutive"])
     return root, ckpt, out
 
 
@@ -48,9 +48,18 @@ def test_finetune_writes_checkpoints_and_result(finetuned):
     assert (m["hand"], m["method"], m["from"], m["objects"], m["iterations"]) == ("leap", "crossdex", str(ckpt),
                                                                                    ["box"], 2)
     assert set(m["success"]) == {"leap"} and 0.0 <= m["success"]["leap"] <= 1.0
+    assert m["success_rule"] == "forced_lift" and set(m["by_success_rule"]) == {"forced_lift", "consecutive"}
+    assert m["by_success_rule"]["forced_lift"]["success"] == m["success"] and set(m["fall"]) == {"leap"}
     assert m["kl_coef"] == pytest.approx(0.1) and m["pretrained_hands"] == ["allegro"]
     assert record["config"]["action_mode"] == "eigengrasp" and record["config"]["hand"] == "leap"
     assert latest_checkpoint(root / "ft").name == "model_1.pt"
+
+
+def test_a_bad_evaluation_rule_is_refused_before_training(teacher, capsys):
+    _, ckpt = teacher
+    with pytest.raises(SystemExit):
+        finetune([*FINETUNE, "--from", str(ckpt), "--eval-rules", "forced_lift,held"])
+    assert "held" in capsys.readouterr().err
 
 
 def test_kl_is_zero_at_the_start_and_positive_after_updates(finetuned):

@@ -285,6 +285,20 @@ def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
     assert "unknown recipe 'grasp-curiculum'; valid: grasp-curriculum" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name", ["grasp-curriculum", "grasp-curriculum-tall"])
+def test_every_shipped_recipe_builds_valid_configs(name):
+    from crossdex.envs import load_env_cfg
+    from crossdex.rl.config import load_recipe, load_train_cfg, recipe_names
+    from crossdex.scene.config import load_scene_cfg
+
+    assert name in recipe_names()
+    recipe = load_recipe(name)
+    cfg = load_env_cfg(num_envs=16, hands=["allegro"], objects=["box"], device="cpu", **recipe["env"])
+    assert cfg.arm_action == "cartesian" and 0.0 < cfg.start_state_fraction < 1.0 and cfg.reward.fall_penalty > 0
+    load_scene_cfg(**recipe["scene"])
+    load_train_cfg(1, overrides=recipe["ppo"])
+
+
 def test_a_recipe_file_with_a_bad_section_is_refused(tmp_path, monkeypatch):
     from crossdex.rl import config
 

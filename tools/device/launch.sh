@@ -11,8 +11,15 @@
 #   INIT=1   a teacher whose slim checkpoint <obj>-model_N-slim.pt earlier calls copied to ~/ckpt-in continues that
 #            run (train_teacher --init-from: its weights and iteration count, a fresh optimizer)
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
+#   EXTRA_<obj>="args": more train_teacher arguments for that object's teacher alone (the object's name with every
+#            character but letters and digits as _; no spaces inside an argument), e.g.
+#            EXTRA_006_mustard_bottle="--recipe grasp-curriculum-tall" (the last --recipe wins)
 #   DISTILL=objs: also distil those objects' teachers into a student (run.sh distill: teachers trained on this
 #            machine, else slim ones in ~/ckpt-in; DISTILL_ARGS: more train_student arguments)
+#   FINETUNE="leap:025_mug leap:025_mug:no_pretrain": also finetune a hand from an object's teacher (run.sh
+#            finetune; no_pretrain: the comparison from scratch; FINETUNE_ARGS: more finetune arguments)
+#   THEN=s   DISTILL and FINETUNE wait for this call's teachers (OBJS) to stop training and then train for THEN
+#            seconds (without THEN they start at once and stop with the teachers: teachers carried in)
 #   CHECK=1: also check the CUDA-graph step (run.sh check: 1024 envs, the mug, against the eager step)
 #   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
 # Each job writes to ~/jobs/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done; not ~/out, which on the
@@ -43,20 +50,32 @@ train_hard=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} ))  # a training job's cap: to 
 for o in ${OBJS:-}; do
   init=(); ck=$(ls -v $HOME/ckpt-in/$o-model_*-slim.pt 2>/dev/null | tail -1)
   [ "${INIT:-0}" = 1 ] && [ -n "$ck" ] && init=(--init-from $ck)  # continue an earlier session's run
+  extra_var=EXTRA_$(echo "$o" | tr -c 'A-Za-z0-9\n' _); extra=(${!extra_var:-})  # this object's own arguments
   HARD=$train_hard SLIM=1 SAVE=${SAVE:-25} start_job $o teacher $o 600 fresh train+test \
-    --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "${init[@]}" "$@"
+    --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "${init[@]}" "$@" "${extra[@]}"
 done
 if [ -n "${EVAL_CKPT:-}" ]; then
   mkdir -p $HOME/ckpt-in && cp "$EVAL_CKPT" $HOME/ckpt-in/
   HARD=${EVAL_S:-420} start_job ${EVAL_NAME:-eval} eval ${EVAL_NAME:-eval} $HOME/ckpt-in/$(basename "$EVAL_CKPT") \
     forced_lift,consecutive --hands all --envs-per-hand ${EPISODES:-512} --episodes ${EPISODES:-512}
 fi
+then_at=; then_stop=$stop_at; then_hard=$train_hard  # when the students and finetunes start, stop, are killed
+if [ -n "${THEN:-}" ] && [ -n "${OBJS:-}" ]; then
+  then_at=$(( stop_at + 30 )); then_stop=$(( then_at + THEN )); then_hard=$(( THEN + ${EVAL_S:-420} ))
+fi
 if [ -n "${DISTILL:-}" ]; then  # a student of these objects' teachers (run.sh distill), e.g. "025_mug,054_softball"
-  HARD=$train_hard start_job student distill student "$DISTILL" --stop-at $stop_at \
+  START_AT=$then_at HARD=$then_hard start_job student distill student "$DISTILL" --stop-at $then_stop \
     ${DISTILL_ARGS:-}
 fi
+for spec in ${FINETUNE:-}; do  # hand:object[:no_pretrain]
+  IFS=: read -r hand obj how <<< "$spec"
+  name=finetune-$hand-${how:-crossdex}-$obj
+  START_AT=$then_at HARD=$then_hard PRETRAINED=$([ "$how" = no_pretrain ] && echo 0 || echo 1) start_job $name \
+    finetune $name $hand $obj --stop-at $then_stop ${FINETUNE_ARGS:-}
+done
 if [ "${CHECK:-0}" = 1 ]; then  # the CUDA-graph step against the eager one (tools/check_step_graph.py, a JSON)
   HARD=${EVAL_S:-420} start_job step-graph-check check --envs 1024 --steps 48 --object 025_mug
 fi
-echo "launched: $(elapsed) s; training stops at $(date -u -d @$stop_at +%H:%M:%S) UTC"
+echo "launched: $(elapsed) s; training stops at $(date -u -d @$stop_at +%H:%M:%S) UTC${then_at:+; students and \
+finetunes train $(date -u -d @$then_at +%H:%M:%S)-$(date -u -d @$then_stop +%H:%M:%S)}"
 WAIT=$(( LIMIT - $(elapsed) )) bash tools/device/watch.sh

@@ -4,6 +4,7 @@
 #          MINUTES [fresh|resume] [EVAL_HANDS] [args]
 #        [HARD=s] bash tools/device/run.sh eval NAME CKPT RULES [eval_cli args]
 #        [HARD=s] [ENVS=n] bash tools/device/run.sh distill NAME OBJS [train_student args]
+#        [HARD=s] [ENVS=n] [PRETRAINED=0] bash tools/device/run.sh finetune NAME HAND OBJ [finetune args]
 #        bash tools/device/run.sh bench [bench_env args...]
 #        bash tools/device/run.sh check [check_step_graph args...]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
@@ -11,6 +12,9 @@
 # in $OUT/ckpt[-TAG] (SLIM=1: instead, the weights without the optimizer state in one file,
 # $OUT/OBJ[-TAG]-model_N-slim.pt, crossdex.rl.checkpoint.slim_checkpoint). Two runs with different TAGs can share the
 # GPU (an A/B): each gets its own warp kernel cache.
+# distill and finetune take each object's teacher from ~/runs/<obj>/model_N.pt (trained on this machine) or else
+# ~/ckpt-in/<obj>-model_N-slim.pt; finetune: PRETRAINED=0 is the No-Pretrain comparison (the teacher's env settings,
+# random weights). START_AT=unix time: wait until then (e.g. until teachers trained beside it have stopped).
 set -uo pipefail
 export PYTHONPATH=$HOME/site:$PWD/src
 D=${DEVASSETS:-$PWD/.devassets}
@@ -21,7 +25,15 @@ slim() {  # checkpoint $1 -> $2 without its optimizer state (crossdex.rl.checkpo
   python3 -c "import sys; from crossdex.rl.checkpoint import slim_checkpoint; print(slim_checkpoint(*sys.argv[1:]))" \
     "$1" "$2"
 }
+teacher_of() {  # an object's teacher: its newest checkpoint trained here, else a slim one carried in, else nothing
+  ls -v $HOME/runs/$1/model_*.pt 2>/dev/null | tail -1 | grep . || ls -v $HOME/ckpt-in/$1-model_*-slim.pt 2>/dev/null \
+    | tail -1
+}
 mode=$1; shift
+if [ -n "${START_AT:-}" ]; then
+  echo "waiting until $(date -u -d @$START_AT +%H:%M:%S) UTC"
+  while [ "$(date +%s)" -lt "$START_AT" ]; do sleep 5; done
+fi
 if [ "$mode" = bench ] || [ "$mode" = check ]; then
   # line by line into $OUT/<mode>.log (appended: several runs in one call), so a call cut short still brings back
   # what was measured; check: tools/check_step_graph.py (the CUDA-graph step against the eager one)
@@ -46,10 +58,7 @@ if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separ
   NAME=$1; OBJS=$2; shift 2; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR
   export WARP_CACHE_PATH=$HOME/warpcache
   experts=$HOME/experts-$NAME.yaml; echo "experts:" > $experts
-  for o in ${OBJS//,/ }; do
-    ck=$(ls -v $HOME/ckpt-in/$o-model_*-slim.pt 2>/dev/null | tail -1)
-    if ! ls $HOME/runs/$o/model_*.pt > /dev/null 2>&1 && [ -n "$ck" ]; then echo "  $o: $ck" >> $experts; fi
-  done
+  for o in ${OBJS//,/ }; do ck=$(teacher_of $o); [ -n "$ck" ] && echo "  $o: $ck" >> $experts; done
   grep -q "^  " $experts || echo "experts: {}" > $experts
   start=$(date +%s); LOG=$HOME/train-$NAME-$start.log
   timeout ${HARD:-520} python3 -m crossdex.rl.train_student --objects $OBJS --envs ${ENVS:-8192} --iters 100000 \
@@ -60,6 +69,21 @@ if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separ
   [ -n "$CK" ] && slim $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
   tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(basename $LOG) \
     $(basename $experts)
+  exit $rc
+fi
+if [ "$mode" = finetune ]; then  # HAND from OBJ's teacher (PRETRAINED=0: from scratch in the teacher's env)
+  NAME=$1; HAND=$2; OBJ=$3; shift 3; RUN=$HOME/runs/$NAME; RES_DIR=$HOME/results/$NAME; mkdir -p $RUN $RES_DIR
+  export WARP_CACHE_PATH=$HOME/warpcache
+  ck=$(teacher_of $OBJ); [ -n "$ck" ] || { echo "[$NAME] no teacher of $OBJ" >&2; exit 1; }
+  from=(--from $ck); [ "${PRETRAINED:-1}" = 0 ] && from+=(--method no_pretrain)  # its env settings, not its weights
+  start=$(date +%s); LOG=$HOME/train-$NAME-$start.log
+  timeout ${HARD:-520} python3 -m crossdex.rl.finetune --hand $HAND "${from[@]}" --envs ${ENVS:-8192} --iters 100000 \
+    --run-dir $RUN --results-dir $RES_DIR "$@" > $LOG 2>&1
+  rc=$?
+  echo "[$NAME] finetune rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|KL|result" $LOG | tail -8
+  CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
+  [ -n "$CK" ] && slim $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
+  tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(basename $LOG)
   exit $rc
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#

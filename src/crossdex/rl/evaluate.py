@@ -3,6 +3,7 @@ the other episodes ended (the object fell off the table, or time ran out)."""
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import math
 from dataclasses import dataclass
@@ -12,9 +13,27 @@ import torch
 
 from crossdex.envs import GraspEnv
 from crossdex.envs.config import check_success_rule
-from crossdex.errors import CrossDexError
+from crossdex.errors import ConfigError, CrossDexError
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
+
+
+def add_eval_rules_argument(parser: argparse.ArgumentParser, default: str = "consecutive") -> None:
+    """``--eval-rules``: the success rules of a final evaluation (read by :func:`parse_eval_rules`)."""
+    parser.add_argument("--eval-rules", default=default,
+                        help="success rules of the final evaluation, comma-separated (GraspEnvCfg.success_rule: "
+                             "consecutive, cumulative, forced_lift); the first gives metrics.success, every rule is "
+                             "kept in metrics.by_success_rule")
+
+
+def parse_eval_rules(text: str) -> list[str]:
+    """``"consecutive,forced_lift"`` -> the checked list of rules (a bad one is a ConfigError naming the valid ones)."""
+    rules = [r.strip() for r in text.split(",") if r.strip()]
+    if not rules:
+        raise ConfigError(f"--eval-rules {text!r}: name at least one success rule")
+    for rule in rules:
+        check_success_rule(rule)
+    return rules
 
 
 def check_evaluated(hands: list[str], skipped: dict[str, str], required: tuple[str, ...] = ()) -> None:

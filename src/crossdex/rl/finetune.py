@@ -39,10 +39,10 @@ from crossdex.results import write_result
 from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
-from crossdex.rl.evaluate import evaluate
+from crossdex.rl.evaluate import add_eval_rules_argument, evaluate_outcomes, parse_eval_rules
 from crossdex.rl.env_settings import (RUN_ENV_KEYS, checkpoint_env, env_from_settings, env_overrides_option,
                                       saved_env_settings, with_env_overrides)
-from crossdex.rl.runner import CrossDexRunner
+from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import check_resumed_settings, latest_checkpoint
@@ -94,8 +94,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--run-dir", type=Path, default=None, help="default: runs/finetune/<hand>-<method>-<object>")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --run-dir")
     p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
+    add_stop_at_argument(p)
     p.add_argument("--save-interval", type=int, default=None)
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes in the final evaluation")
+    add_eval_rules_argument(p)
     p.add_argument("--eval-envs", type=int, default=None, help="envs for evaluation (default: the training env)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
@@ -105,6 +107,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = p.parse_args(argv)
     parse_start_state_args(p, args)
     try:
+        args.eval_rules = parse_eval_rules(args.eval_rules)
         args.env = env_overrides_option(args.env, "--hand, --object, --envs, --seed or --start-state-fraction")
     except CrossDexError as exc:
         p.error(str(exc))
@@ -278,7 +281,7 @@ def main(argv: list[str] | None = None) -> dict:
         runner.alg.reset_prior()
     kl_before = runner.alg.prior_kl(env.get_observations())
     t_train = time.time()
-    runner.learn_until(args.iters, None if args.time_limit is None else 60 * args.time_limit,
+    runner.learn_until(args.iters, training_seconds(args.time_limit, args.stop_at, t_train),
                        chunk=train_cfg["save_interval"])
     train_wall = time.time() - t_train
     kl_after = runner.alg.prior_kl(env.get_observations())
@@ -287,12 +290,16 @@ def main(argv: list[str] | None = None) -> dict:
     policy = runner.get_inference_policy(device=args.device)
     separate = args.eval_from_start_states or (args.eval_envs is not None and args.eval_envs != args.envs)
     eval_env = make_env(args, p, args.eval_envs or args.envs, evaluation=True, success_steps=30) if separate else env
-    success = evaluate(eval_env, policy, args.eval_episodes, criterion_steps=30,
-                       rest_pose=not args.eval_from_start_states)
+    by_rule = {rule: evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30, success_rule=rule,
+                                       rest_pose=not args.eval_from_start_states) for rule in args.eval_rules}
+    scored = {rule: {key: {h: r[key] for h, r in outcome.items()} for key in ("success", "fall")}
+              for rule, outcome in by_rule.items()}
+    success = scored[args.eval_rules[0]]["success"]
     metrics = {"hand": args.hand, "method": p.method, "from": infos["from"], "objects": p.objects,
                "iterations": iterations, "samples": runner.samples_done(iterations),
                "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes, "success": success,
-               "criterion_steps": 30, "kl_coef": p.kl_coef,
+               "fall": scored[args.eval_rules[0]]["fall"], "success_rule": args.eval_rules[0],
+               "by_success_rule": scored, "criterion_steps": 30, "kl_coef": p.kl_coef,
                "kl_to_pretrained": {"before": kl_before, "after": kl_after} if p.from_pretrained else None,
                "pretrained_hands": p.pretrained_hands, "checkpoint": str(latest_checkpoint(p.run_dir)),
                "run_id": runner.run_id}
@@ -306,7 +313,7 @@ def main(argv: list[str] | None = None) -> dict:
     kind, what = result_name(args, "finetune_eval", run_tag(args.hand, p.method, p.objects), "finetune")
     path = write_result(kind, what, metrics, config,
                         device=args.device, wall_s=time.time() - t0, out_dir=args.results_dir)
-    print(f"success: {success}")
+    print(f"success ({args.eval_rules[0]}): {success}")
     if p.from_pretrained:
         print(f"KL(pi || pi0): {kl_before:.4g} -> {kl_after:.4g}")
     print(f"result: {path}")

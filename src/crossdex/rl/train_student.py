@@ -27,7 +27,7 @@ from crossdex.paths import REPO_ROOT
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
-from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
+from crossdex.rl.evaluate import add_eval_rules_argument, check_evaluated, evaluate_by_object, parse_eval_rules
 from crossdex.rl.runner import add_stop_at_argument, training_seconds
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
@@ -54,6 +54,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand (split over the objects)")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
+    add_eval_rules_argument(p)
     p.add_argument("--no-teacher-eval", dest="teacher_eval", action="store_false",
                    help="skip scoring the teachers on the same protocol (the teacher -> student gap)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
@@ -61,6 +62,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
     parse_start_state_args(p, args)
+    try:
+        args.eval_rules = parse_eval_rules(args.eval_rules)
+    except ConfigError as exc:
+        p.error(str(exc))
     return args
 
 
@@ -94,11 +99,13 @@ def make_env(args: argparse.Namespace, hands: list[str], objects: list[str], num
 
 def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: list[str], objects: list[str],
                      settings: tuple[dict, dict], envs_per_hand: int, train_hands: tuple[str, ...] = ()
-                     ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]], dict[str, str]]:
-    """``{object: {hand: rate}}`` for the student and (optionally) its teachers (``trainer.experts``, which
-    label by object index and so serve any env over the same objects); hands that cannot be built (a
-    ``train_hands`` one among them is an error)."""
-    student, teachers, skipped = {o: {} for o in objects}, {o: {} for o in objects}, {}
+                     ) -> tuple[dict[str, dict[str, dict[str, dict[str, float]]]], dict[str, str]]:
+    """Per success rule (``args.eval_rules``), ``{"student": {object: {hand: rate}}, "teachers": ...}``: the
+    student and (optionally) its teachers (``trainer.experts``, which label by object index and so serve any env
+    over the same objects); and the hands that cannot be built (a ``train_hands`` one among them is an error)."""
+    by_rule = {rule: {"student": {o: {} for o in objects}, "teachers": {o: {} for o in objects}}
+               for rule in args.eval_rules}
+    skipped = {}
     for hand in hands:
         try:
             env = make_env(args, [hand], objects, envs_per_hand, settings, success_steps=30, evaluation=True)
@@ -106,16 +113,29 @@ def evaluate_student(args: argparse.Namespace, trainer: DaggerTrainer, hands: li
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
             continue
-        policies = [(student, trainer.policy())]
+        policies = [("student", trainer.policy())]
         if args.teacher_eval:
-            policies.append((teachers, lambda obs, env=env: trainer.experts.actions(obs, env.object_index)))
-        for table, policy in policies:
-            rates = evaluate_by_object(env, policy, args.eval_episodes, 30, rest_pose=not args.eval_from_start_states)
-            for obj, rate in rates[hand].items():
-                table[obj][hand] = rate
+            policies.append(("teachers", lambda obs, env=env: trainer.experts.actions(obs, env.object_index)))
+        for rule, tables in by_rule.items():
+            for who, policy in policies:
+                rates = evaluate_by_object(env, policy, args.eval_episodes, 30,
+                                           rest_pose=not args.eval_from_start_states, success_rule=rule)
+                for obj, rate in rates[hand].items():
+                    tables[who][obj][hand] = rate
         env.close()
     check_evaluated(hands, skipped, required=train_hands)
-    return student, (teachers if args.teacher_eval else {}), skipped
+    if not args.teacher_eval:
+        for tables in by_rule.values():
+            tables["teachers"] = {}
+    return by_rule, skipped
+
+
+def rule_metrics(tables: dict[str, dict[str, dict[str, float]]]) -> dict[str, dict]:
+    """One rule's student and teacher rates: means over the objects per hand, and per object."""
+    student, teachers = tables["student"], tables["teachers"]
+    return {"success": _mean_over_objects(student), "success_per_object": student,
+            "teacher_success": _mean_over_objects(teachers) if teachers else {},
+            "teacher_success_per_object": teachers}
 
 
 def _mean_over_objects(table: dict[str, dict[str, float]]) -> dict[str, float]:
@@ -153,13 +173,13 @@ def main(argv: list[str] | None = None) -> dict:
 
     eval_hands = evaluation_hands(args, hands)
     envs_per_hand = args.eval_envs or min(512, max(len(objects), args.envs // len(hands)))
-    student, teachers, skipped = evaluate_student(args, trainer, eval_hands, objects, settings, envs_per_hand,
-                                                  train_hands=tuple(hands))
+    by_rule, skipped = evaluate_student(args, trainer, eval_hands, objects, settings, envs_per_hand,
+                                        train_hands=tuple(hands))
+    scored = {rule: rule_metrics(tables) for rule, tables in by_rule.items()}
     metrics = {"objects": objects, "iterations": trainer.iteration, "samples": samples,
                "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes,
-               "success": _mean_over_objects(student), "success_per_object": student,
-               "teacher_success": _mean_over_objects(teachers) if teachers else {},
-               "teacher_success_per_object": teachers, "criterion_steps": 30, "train_hands": hands,
+               **scored[args.eval_rules[0]], "success_rule": args.eval_rules[0], "by_success_rule": scored,
+               "criterion_steps": 30, "train_hands": hands,
                "not_evaluated": skipped, "checkpoint": str(newest_checkpoint(run_dir, "student")),
                "run_id": trainer.run_id}
     config = {"objects": objects, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
@@ -170,7 +190,8 @@ def main(argv: list[str] | None = None) -> dict:
     kind, what = result_name(args, "student_eval", tag, "student")
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
-    print(f"student success: {metrics['success']}\nteacher success: {metrics['teacher_success']}\nresult: {path}")
+    print(f"student success ({args.eval_rules[0]}): {metrics['success']}\n"
+          f"teacher success ({args.eval_rules[0]}): {metrics['teacher_success']}\nresult: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": run_dir}
 
 

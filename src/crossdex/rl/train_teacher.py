@@ -21,7 +21,6 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.config import check_success_rule
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.paths import REPO_ROOT
@@ -30,7 +29,8 @@ from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
 from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_recipe, load_train_cfg
-from crossdex.rl.evaluate import check_evaluated, evaluate_outcomes
+from crossdex.rl.evaluate import (add_eval_rules_argument, check_evaluated, evaluate_outcomes,
+                                  parse_eval_rules)
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
@@ -65,9 +65,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand in the final evaluation")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default: <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
-    p.add_argument("--eval-rules", default="consecutive,forced_lift",
-                   help="success rules of the final evaluation, comma-separated (GraspEnvCfg.success_rule); the "
-                        "first gives metrics.success, every rule is kept in metrics.by_success_rule")
+    add_eval_rules_argument(p, "consecutive,forced_lift")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--action-mode", default="eigengrasp", choices=["eigengrasp", "raw"],
                    help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
@@ -91,9 +89,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.resume and args.init_from is not None:
         p.error("--resume and --init-from exclude each other: --resume continues the run folder's own checkpoint")
     try:
-        args.eval_rules = [r.strip() for r in args.eval_rules.split(",")]
-        for rule in args.eval_rules:
-            check_success_rule(rule)
+        args.eval_rules = parse_eval_rules(args.eval_rules)
         args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
         args.ppo = parse_overrides(args.ppo, "--ppo")
         if args.recipe is not None:
