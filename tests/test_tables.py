@@ -287,3 +287,25 @@ def test_results_from_before_run_ids_join_the_run_of_their_checkpoint_folder(tmp
             arm_action="cartesian")
     # /root/runs/025_mug now holds two ids of that recipe: its old result adopts neither and counts on its own
     assert shadow() == f"{(0.7 + 0.9 + 0.1) / 3:.3f}"
+
+
+def test_a_student_is_labelled_with_its_teachers_recipe(tmp_path):
+    """A student learns in its teachers' env: the recipe column names their settings, recorded as overrides by new
+    results, read from the full settings that older ones recorded (only what differs from cfg/env.yaml)."""
+    from crossdex.envs.config import load_env_cfg
+    from crossdex.rl.env_settings import plain_settings
+
+    d = tmp_path / "results"
+    d.mkdir()
+    full = plain_settings(load_env_cfg())
+    full["arm_action"], full["reward"]["fall_penalty"], full["start_state_fraction"] = "cartesian", 10.0, 0.25
+    metrics = {"objects": ["025_mug"], "iterations": 10, "episodes_per_hand": 512, "success": {"shadow": 0.7},
+               "checkpoint": "/runs/s/student_9.pt"}
+    config = {"objects": ["025_mug"], "envs": 8192, "iters": 10, "seed": 0, **CROSSDEX}
+    _write(d, "older", "student_eval", metrics, {**config, **full})
+    _write(d, "newer", "student_eval", metrics | {"checkpoint": "/runs/t/student_9.pt"},
+           {**config, "env_overrides": {"arm_action": "cartesian"}, "scene_overrides": {}, "ppo_overrides": {}})
+    results, skipped = load_results(d)
+    main = build_tables(results, skipped)["main"]
+    recipes = sorted(row[3] for row in main.rows if row[:2] == ["vision student", "crossdex"] and row[2] != "—")
+    assert recipes == ["arm_action cartesian", "arm_action cartesian, fall_penalty 10.0"]

@@ -272,6 +272,25 @@ def run_training_devices(results: Iterable[Result]) -> dict[str, str]:
     return {run: "+".join(sorted(devices)) for run, devices in where.items()}
 
 
+def changed_env_settings(config: dict) -> dict:
+    """The env settings a result records in full (a student's: its teachers' env) that differ from cfg/env.yaml's,
+    as overrides (a changed reward: its changed fields); the run's own keys (start states among them) left out."""
+    from crossdex.envs.config import load_env_cfg
+    from crossdex.rl.env_settings import RUN_ENV_KEYS, plain_settings
+
+    changed: dict[str, Any] = {}
+    for key, default in plain_settings(load_env_cfg()).items():
+        if key in RUN_ENV_KEYS or key not in config:
+            continue
+        value = config[key]
+        if isinstance(default, dict) and isinstance(value, dict):
+            fields = {k: v for k, v in value.items() if default.get(k) != v}
+            changed.update({key: fields} if fields else {})
+        elif value != default:
+            changed[key] = value
+    return changed
+
+
 def training_aids(r: Result) -> str | None:
     """The non-paper training aids of a run (start states, arm action, reward, scene and PPO overrides), or None."""
     def overrides(key: str) -> dict:
@@ -279,6 +298,8 @@ def training_aids(r: Result) -> str | None:
         return value if isinstance(value, dict) else {}
 
     env = overrides("env_overrides")
+    if r.kind == "student_eval" and "env_overrides" not in r.config:
+        env = changed_env_settings(r.config)  # written before students recorded their teachers' recipe
     reward = env.get("reward")
     aids = []
     if env.get("start_state_fraction"):

@@ -99,3 +99,21 @@ def env_from_settings(settings: tuple[dict, dict], **run_keys: Any) -> GraspEnv:
     this run's own settings (``num_envs``, ``hands``, ``objects``, ``device``, ...) and win over saved ones."""
     env_settings, scene_settings = settings
     return GraspEnv(load_env_cfg(**{**env_settings, **run_keys}), scene=load_scene_cfg(**scene_settings))
+
+
+def inherited_overrides(pretrained: dict | None, env: dict[str, Any] | None = None,
+                        start_state_fraction: float = 0.0, start_stages: list[str] | None = None) -> dict[str, Any]:
+    """The training recipe of a run that learns in a pretrained run's env (a finetune, a student): that run's env
+    and scene overrides (``infos.overrides`` of its checkpoint) less its own start states, with ``env`` and this
+    run's start states on top; ``infos.overrides`` of its checkpoints, ``config`` of its result (the tables' recipe
+    column)."""
+    before = ((pretrained or {}).get("infos") or {}).get("overrides") or {}
+    mine = {k: v for k, v in (before.get("env_overrides") or {}).items() if k not in RUN_ENV_KEYS}
+    mine.update(env or {})
+    if start_state_fraction:
+        mine["start_state_fraction"] = start_state_fraction
+        if start_stages is not None:
+            mine["start_state_stages"] = list(start_stages)
+    return {"env_overrides": mine, "scene_overrides": dict(before.get("scene_overrides") or {}), "ppo_overrides": {},
+            "recipe": before.get("recipe")}
+

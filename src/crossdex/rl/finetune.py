@@ -40,7 +40,7 @@ from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import add_eval_rules_argument, evaluate_outcomes, parse_eval_rules
-from crossdex.rl.env_settings import (RUN_ENV_KEYS, checkpoint_env, env_from_settings, env_overrides_option,
+from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_overrides_option, inherited_overrides,
                                       saved_env_settings, with_env_overrides)
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
@@ -196,21 +196,6 @@ def resume(runner: FinetuneRunner, run_dir: Path, device: str) -> Path:
     return ckpt
 
 
-def run_overrides(pretrained: dict | None, args: argparse.Namespace) -> dict[str, Any]:
-    """The run's training recipe (``infos.overrides`` of its checkpoints, ``config`` of its result; the tables' recipe
-    column): the pretrained run's env and scene overrides, less its own start states, with ``--env`` and this run's
-    start states on top."""
-    before = ((pretrained or {}).get("infos") or {}).get("overrides") or {}
-    env = {k: v for k, v in (before.get("env_overrides") or {}).items() if k not in RUN_ENV_KEYS}
-    env.update(args.env)
-    if args.start_state_fraction:
-        env["start_state_fraction"] = args.start_state_fraction
-        if args.start_stages is not None:
-            env["start_state_stages"] = list(args.start_stages)
-    return {"env_overrides": env, "scene_overrides": dict(before.get("scene_overrides") or {}), "ppo_overrides": {},
-            "recipe": before.get("recipe")}
-
-
 def run_tag(hand: str, method: str, objects: list[str]) -> str:
     return f"{hand}-{method}-{objects[0] if len(objects) == 1 else f'{len(objects)}obj'}"
 
@@ -273,7 +258,7 @@ def main(argv: list[str] | None = None) -> dict:
     infos = {"hand": args.hand, "method": p.method, "kl_coef": p.kl_coef,
              "from": None if args.from_ckpt is None else str(args.from_ckpt)}
     runner = FinetuneRunner(env, train_cfg, infos, log_dir=str(p.run_dir), device=args.device)
-    runner.run_overrides = run_overrides(p.pretrained, args)
+    runner.run_overrides = inherited_overrides(p.pretrained, args.env, args.start_state_fraction, args.start_stages)
     if args.resume:
         resume(runner, p.run_dir, args.device)
     elif p.from_pretrained:

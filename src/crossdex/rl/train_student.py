@@ -30,7 +30,7 @@ from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import add_eval_rules_argument, check_evaluated, evaluate_by_object, parse_eval_rules
 from crossdex.rl.runner import add_stop_at_argument, training_seconds
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
-from crossdex.rl.env_settings import env_from_settings, saved_env_settings, settings_difference
+from crossdex.rl.env_settings import env_from_settings, inherited_overrides, saved_env_settings, settings_difference
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
 from crossdex.rl.train_teacher import evaluation_hands
@@ -153,6 +153,8 @@ def main(argv: list[str] | None = None) -> dict:
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = find_experts(objects, args.experts, args.teacher_runs)
     settings = _env_settings(checkpoints)
+    recipe = inherited_overrides(load_checkpoint(next(iter(checkpoints.values())), mmap=True),
+                                 start_state_fraction=args.start_state_fraction, start_stages=args.start_stages)
     torch.manual_seed(args.seed)
     env = make_env(args, hands, objects, args.envs, settings)
     experts = ExpertSet(checkpoints, objects, env.get_observations(), env.num_actions, args.device,
@@ -186,7 +188,7 @@ def main(argv: list[str] | None = None) -> dict:
               "device": args.device, "experts": {o: str(p) for o, p in checkpoints.items()}, **settings[0],
               "scene": settings[1],
               "dagger": {k: v for k, v in cfg.__dict__.items() if k != "student"}, "student": cfg.student.to_dict(),
-              "resumed": args.resume, **start_state_config(args)}
+              "resumed": args.resume, **start_state_config(args), **recipe}
     kind, what = result_name(args, "student_eval", tag, "student")
     path = write_result(kind, what, metrics, config, device=args.device, wall_s=time.time() - t0,
                         out_dir=args.results_dir)
