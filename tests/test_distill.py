@@ -130,8 +130,10 @@ def test_behaviour_cloning_fits_teacher_labels():
     assert torch.nn.functional.mse_loss(net(x), y).item() < 0.5 * before
 
 
-def test_pointnet_is_invariant_to_point_order():
-    net = StudentPolicy(21 + 512 * 3 + 15, 15, slice(21, 21 + 512 * 3)).eval()
+@pytest.mark.parametrize("pool_before_mlp", [False, True])
+def test_pointnet_is_invariant_to_point_order(pool_before_mlp):
+    cfg = StudentCfg(pool_before_mlp=pool_before_mlp)
+    net = StudentPolicy(21 + 512 * 3 + 15, 15, slice(21, 21 + 512 * 3), cfg).eval()
     x = torch.randn(3, net.obs_dim)
     points = x[:, 21:21 + 1536].reshape(3, 512, 3)
     shuffled = x.clone()
@@ -140,6 +142,32 @@ def test_pointnet_is_invariant_to_point_order():
     assert not torch.allclose(net(x), net(x + 0.1))
     with pytest.raises(ValueError, match="expects"):
         net(x[:, :-1])
+
+
+def test_pooling_first_applies_the_fully_connected_layers_to_the_pooled_feature():
+    """pool_before_mlp: the feature is the two layers of the max over points, not the max over the points' layers."""
+    from crossdex.rl.student import PointNetEncoder, build_student
+
+    torch.manual_seed(0)
+    per_point, pooled = PointNetEncoder(StudentCfg()), PointNetEncoder(StudentCfg(pool_before_mlp=True))
+    pooled.load_state_dict(per_point.state_dict())  # the same layers, in another order
+    points = torch.randn(2, 64, 3)
+    conv = per_point.conv(points.transpose(1, 2))
+    torch.testing.assert_close(pooled(points), per_point.fc(conv.amax(dim=2)))
+    torch.testing.assert_close(per_point(points), per_point.fc(conv.transpose(1, 2)).amax(dim=1))
+    assert not torch.allclose(pooled(points), per_point(points))
+    net = StudentPolicy(21 + 64 * 3, 15, slice(21, 21 + 64 * 3), StudentCfg(pool_before_mlp=True))
+    assert build_student(net.spec()).encoder.pool_before_mlp  # checkpoints rebuild the layout
+    old = net.spec()
+    del old["cfg"]["pool_before_mlp"]  # a checkpoint from before the option: the per-point layout
+    assert not build_student(old).encoder.pool_before_mlp
+
+
+def test_a_bad_matmul_precision_is_refused():
+    from crossdex.rl.dagger import load_dagger_cfg
+
+    with pytest.raises(ConfigError, match="matmul_precision 'tf32' is not one of highest, high, medium"):
+        load_dagger_cfg(matmul_precision="tf32")
 
 
 def test_teachers_trained_in_different_envs_are_refused(distilled, tmp_path):

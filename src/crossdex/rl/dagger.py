@@ -15,7 +15,7 @@ from pathlib import Path
 import torch
 from torch.utils.tensorboard import SummaryWriter
 
-from crossdex.config import from_dict, read_yaml
+from crossdex.config import check_choice, from_dict, read_yaml
 from crossdex.envs import GraspEnv
 from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR
@@ -24,6 +24,9 @@ from crossdex.rl.experts import ExpertSet
 from crossdex.rl.env_settings import env_infos
 from crossdex.rl.runner import would_exceed
 from crossdex.rl.student import StudentCfg, StudentPolicy, build_student
+
+
+MATMUL_PRECISIONS = ("highest", "high", "medium")
 
 
 @dataclass(frozen=True)
@@ -35,7 +38,11 @@ class DaggerCfg:
     max_grad_norm: float = 1.0
     teacher_mix_iterations: int = 0
     save_interval: int = 50
+    matmul_precision: str = "highest"  # torch.set_float32_matmul_precision, process-wide (high: TF32 on CUDA)
     student: StudentCfg = field(default_factory=StudentCfg)
+
+    def __post_init__(self) -> None:
+        check_choice("matmul_precision", self.matmul_precision, MATMUL_PRECISIONS)
 
 
 def load_dagger_cfg(**overrides: object) -> DaggerCfg:
@@ -51,6 +58,7 @@ class DaggerTrainer:
         if "student" not in env.get_observations().keys():
             raise ConfigError("distillation needs the env's student observation: build it with student_obs=True")
         self.env, self.experts, self.cfg, self.device = env, experts, cfg, torch.device(device)
+        torch.set_float32_matmul_precision(cfg.matmul_precision)
         obs = env.get_observations()
         self.student = StudentPolicy(obs["student"].shape[-1], env.num_actions, env.student_cloud_slice,
                                      cfg.student).to(self.device)

@@ -3,7 +3,8 @@
 Input: the env's ``student`` observation, i.e. proprioception (arm joints, palm and fingertip positions, last
 action, optional extras) with the object point cloud (``num_points x 3``, arm base frame) at
 ``GraspEnv.student_cloud_slice``. The backbone is two 1-D convolutions (shared per-point MLP) and two fully
-connected layers, max-pooled over the points; its feature joins the normalised proprioception. Actor and critic
+connected layers, max-pooled over the points (``pool_before_mlp``: the fully connected layers on the pooled feature,
+PointNet's own order, about 13x fewer multiply-adds per point); its feature joins the normalised proprioception. Actor and critic
 heads share the backbone, so the student can later be finetuned with PPO (the actor's log-std is a parameter).
 """
 
@@ -20,6 +21,7 @@ from torch import nn
 class StudentCfg:
     conv_channels: tuple[int, int] = (64, 128)  # the two 1-D convolutions (per-point MLP)
     point_mlp: tuple[int, int] = (256, 256)  # the two fully connected layers before max-pooling
+    pool_before_mlp: bool = False  # true: max-pool after the convolutions, the two layers on the pooled feature
     head_hidden: tuple[int, ...] = (1024, 512, 512)  # actor and critic heads
     init_std: float = 0.8  # action std for PPO finetuning (DAgger uses the mean)
 
@@ -37,7 +39,8 @@ def _mlp(sizes: list[int], act_last: bool = False) -> nn.Sequential:
 
 
 class PointNetEncoder(nn.Module):
-    """(B, P, 3) points -> (B, F) feature: conv1d(3->c1) -> conv1d(c1->c2) -> 2 x linear, max over points."""
+    """(B, P, 3) points -> (B, F) feature: conv1d(3->c1) -> conv1d(c1->c2) -> 2 x linear, max over points (or, with
+    ``pool_before_mlp``, the max over points before the two linear layers)."""
 
     def __init__(self, cfg: StudentCfg):
         super().__init__()
@@ -45,10 +48,13 @@ class PointNetEncoder(nn.Module):
         self.conv = nn.Sequential(nn.Conv1d(3, c1, 1), nn.ELU(), nn.Conv1d(c1, c2, 1), nn.ELU())
         self.fc = _mlp([c2, *cfg.point_mlp], act_last=True)
         self.out_dim = cfg.point_mlp[-1]
+        self.pool_before_mlp = cfg.pool_before_mlp
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
-        x = self.conv(points.transpose(1, 2)).transpose(1, 2)  # (B, P, c2)
-        return self.fc(x).amax(dim=1)
+        x = self.conv(points.transpose(1, 2))  # (B, c2, P)
+        if self.pool_before_mlp:
+            return self.fc(x.amax(dim=2))
+        return self.fc(x.transpose(1, 2)).amax(dim=1)
 
 
 class StudentPolicy(nn.Module):
