@@ -4,8 +4,9 @@ Input: the env's ``student`` observation, i.e. proprioception (arm joints, palm 
 action, optional extras) with the object point cloud (``num_points x 3``, arm base frame) at
 ``GraspEnv.student_cloud_slice``. The backbone is two 1-D convolutions (shared per-point MLP) and two fully
 connected layers, max-pooled over the points (``pool_before_mlp``: the fully connected layers on the pooled feature,
-PointNet's own order, about 13x fewer multiply-adds per point); its feature joins the normalised proprioception. Actor and critic
-heads share the backbone, so the student can later be finetuned with PPO (the actor's log-std is a parameter).
+PointNet's own order, about 13x fewer multiply-adds per point); its feature joins the normalised proprioception.
+Actor and critic heads share the backbone, so the student can later be finetuned with PPO (the actor's log-std is a
+parameter).
 """
 
 from __future__ import annotations
