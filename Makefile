@@ -90,6 +90,7 @@ eval: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python tools/bench_env.py --device $(DEVICE) $(if $(filter cpu,$(DEVICE)),--envs 16 --steps 20,)
 	$(BIN)/python tools/bench_retarget.py
+	$(BIN)/python tools/bench_student.py --device $(DEVICE) $(if $(filter cpu,$(DEVICE)),--batch 64 --steps 2,)
 
 render: $(STAMP)
 	MUJOCO_GL=egl $(BIN)/python tools/render_hands.py
