@@ -29,6 +29,12 @@ teacher_of() {  # an object's teacher: its newest checkpoint trained here, else 
   ls -v $HOME/runs/$1/model_*.pt 2>/dev/null | tail -1 | grep . || ls -v $HOME/ckpt-in/$1-model_*-slim.pt 2>/dev/null \
     | tail -1
 }
+pack_run() {  # NAME LOG PATTERN [more files in ~]: the newest ~/runs/NAME/PATTERN checkpoint, slim, and the run's
+  # archive (run folder without checkpoints, results, log) into $OUT
+  local ck; ck=$(ls -v $HOME/runs/$1/$3 2>/dev/null | tail -1)
+  [ -n "$ck" ] && slim $ck $OUT/$1-$(basename $ck .pt)-slim.pt
+  tar czf $OUT/run-$1.tgz -C $HOME --exclude='*.pt' runs/$1 results/$1 $(basename $2) "${@:4}"
+}
 mode=$1; shift
 if [ -n "${START_AT:-}" ]; then
   echo "waiting until $(date -u -d @$START_AT +%H:%M:%S) UTC"
@@ -65,10 +71,7 @@ if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separ
     --run-dir $RUN --results-dir $RES_DIR --experts $experts --teacher-runs $HOME/runs "$@" > $LOG 2>&1
   rc=$?
   echo "[$NAME] distill rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|result" $LOG | tail -8
-  CK=$(ls -v $RUN/student_*.pt 2>/dev/null | tail -1)  # the newest student, slim, beside the archive
-  [ -n "$CK" ] && slim $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
-  tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(basename $LOG) \
-    $(basename $experts)
+  pack_run $NAME $LOG 'student_*.pt' $(basename $experts)  # the newest student, slim, beside the archive
   exit $rc
 fi
 if [ "$mode" = finetune ]; then  # HAND from OBJ's teacher (PRETRAINED=0: from scratch in the teacher's env)
@@ -81,9 +84,7 @@ if [ "$mode" = finetune ]; then  # HAND from OBJ's teacher (PRETRAINED=0: from s
     --run-dir $RUN --results-dir $RES_DIR "$@" > $LOG 2>&1
   rc=$?
   echo "[$NAME] finetune rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|KL|result" $LOG | tail -8
-  CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
-  [ -n "$CK" ] && slim $CK $OUT/$NAME-$(basename $CK .pt)-slim.pt
-  tar czf $OUT/run-$NAME.tgz -C $HOME --exclude='*.pt' runs/$NAME results/$NAME $(basename $LOG)
+  pack_run $NAME $LOG 'model_*.pt'
   exit $rc
 fi
 OBJ=$1; MIN=$2; RES=${3:-fresh}; EH=${4:-train}; shift 4 || shift $#
