@@ -11,6 +11,7 @@ objects, over objects. Each row names its protocol; "not run" marks a missing re
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -272,20 +273,27 @@ def run_training_devices(results: Iterable[Result]) -> dict[str, str]:
     return {run: "+".join(sorted(devices)) for run, devices in where.items()}
 
 
-def changed_env_settings(config: dict) -> dict:
-    """The env settings a result records in full (a student's: its teachers' env) that differ from cfg/env.yaml's,
-    as overrides (a changed reward: its changed fields); the run's own keys (start states among them) left out."""
+@functools.cache
+def _policy_env_defaults() -> dict[str, Any]:
+    """cfg/env.yaml's settings less the run's own keys (read once per process)."""
     from crossdex.envs.config import load_env_cfg
     from crossdex.rl.env_settings import RUN_ENV_KEYS, plain_settings
 
+    return {k: v for k, v in plain_settings(load_env_cfg()).items() if k not in RUN_ENV_KEYS}
+
+
+def changed_env_settings(config: dict) -> dict:
+    """The env settings a result records in full (a student's: its teachers' env) that differ from cfg/env.yaml's,
+    as overrides (a changed reward: its changed fields); the run's own keys (start states among them) left out."""
     changed: dict[str, Any] = {}
-    for key, default in plain_settings(load_env_cfg()).items():
-        if key in RUN_ENV_KEYS or key not in config:
+    for key, default in _policy_env_defaults().items():
+        if key not in config:
             continue
         value = config[key]
         if isinstance(default, dict) and isinstance(value, dict):
             fields = {k: v for k, v in value.items() if default.get(k) != v}
-            changed.update({key: fields} if fields else {})
+            if fields:
+                changed[key] = fields
         elif value != default:
             changed[key] = value
     return changed
