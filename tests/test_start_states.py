@@ -107,6 +107,24 @@ def test_env_resets_from_captured_states_and_evaluation_starts_at_rest(captured,
     assert env.start_state_fraction == 1.0
 
 
+def test_raw_action_and_other_k_envs_start_from_eigengrasp_banks(captured, monkeypatch):
+    """The banks hold eigengrasp actions (6 + 9); a raw-action env (MT-Raw-A/OA) observes as last action the hand's
+    captured joint targets normalised to its limits, which map back to exactly those targets; k = 3 gets zeros."""
+    cache, states = captured
+    monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
+    env = box_env(8, start_state_fraction=1.0, action_mode="raw")
+    assert env.actions.shape == (8, env.num_actions) and env.num_actions > states[0].actions.shape[1]
+    for i, g in enumerate(env.groups):
+        sl, a = env.slices[i], env.actions[env.slices[i]]
+        assert float(a.abs().max()) <= 1.0 and bool((a[:, 6 + g.num_dof:] == 0).all())
+        torch.testing.assert_close(env.hand_targets(i, g, a[:, 6:]), env.targets[i][:, 6:], atol=1e-5, rtol=0)
+        assert float(a[:, 6:6 + g.num_dof].abs().sum()) > 0
+    env = box_env(8, start_state_fraction=1.0, num_eigengrasps=3)
+    assert env.actions.shape == (8, 9) and bool((env.actions[:, 6:] == 0).all())
+    bank_arm = torch.cat([s.actions[:, :6] for s in states])
+    assert bool(torch.isin(env.actions[:, :6], bank_arm).all())
+
+
 def test_fraction_zero_never_uses_start_states(captured, monkeypatch):
     cache, _ = captured
     monkeypatch.setenv("CROSSDEX_CACHE", str(cache))

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 
 import torch
 from tensordict import TensorDict
@@ -47,7 +48,7 @@ from crossdex.envs.episode_stats import EpisodeStats
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
 from crossdex.envs.rewards import fall_term, lifted, near_object, reward_terms
-from crossdex.envs.start_states import ObjectBanks, load_start_states
+from crossdex.envs.start_states import ObjectBanks, StartStates, load_start_states
 from crossdex.errors import ConfigError
 from crossdex.hands import hand_names, load_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
@@ -151,15 +152,28 @@ class GraspEnv(VecEnv):
         self.start_state_fraction = cfg.start_state_fraction
         self.start_states: list[ObjectBanks] | None = None
         if cfg.start_state_fraction > 0:
-            self.start_states = [ObjectBanks.concat([load_start_states(obj, g.hand.name, g.mjm.nq, g.mjm.nv,
-                                                                       g.ctrl.shape[1], self.num_actions,
-                                                                       cfg.start_state_stages).to(dev)
-                                                     for obj in cfg.objects]) for g in self.groups]
+            self.start_states = [ObjectBanks.concat([self._start_bank(obj, g) for obj in cfg.objects])
+                                 for g in self.groups]
         self.reset(torch.arange(n, device=dev))
         self._obs = self._observations()
         # scene.step_graph: every step after a few eager ones replays one CUDA graph (crossdex.sim.step_graph)
         self.step_graph = (StepGraph([g.sim for g in self.groups], self.gen, replace_generator=self._set_generator)
                            if self.scene.step_graph else None)
+
+    def _start_bank(self, obj: str, g: HandGroup) -> StartStates:
+        """``obj``'s captured states of ``g``'s hand with last actions in this env's action space. The banks are
+        captured with eigengrasp actions: kept when the widths match; in raw mode (the MT-Raw baselines) the hand's
+        joint targets normalised to its limits, padded; with another number of eigengrasps, zero hand actions."""
+        bank = load_start_states(obj, g.hand.name, g.mjm.nq, g.mjm.nv, g.ctrl.shape[1], None,
+                                 self.cfg.start_state_stages).to(self.device)
+        if self.cfg.action_mode == "eigengrasp" and bank.actions.shape[1] == self.num_actions:
+            return bank
+        hand = torch.zeros(len(bank), self.num_actions - NUM_ARM, device=self.device)
+        if self.cfg.action_mode == "raw":
+            q = bank.qpos[:, g.hand_qadr].clone()
+            q[:, g.driven_idx] = bank.targets[:, NUM_ARM:]
+            hand[:, :g.num_dof] = unscale_from_limits(q, g.hand_lo, g.hand_hi).clamp(-1.0, 1.0)
+        return replace(bank, actions=torch.cat([bank.actions[:, :NUM_ARM], hand], dim=-1))
 
     def _set_generator(self, gen: torch.Generator) -> None:
         self.gen = gen

@@ -94,10 +94,10 @@ def save_start_states(states: StartStates, path: Path) -> Path:
     return path
 
 
-def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_actions: int,
+def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_actions: int | None,
                       stages: tuple[str, ...] | None = None) -> StartStates:
     """The captured states of ``hand`` on ``obj`` (only those of ``stages``, :data:`STAGES`' names, when given);
-    clear errors when they are missing or do not fit the model."""
+    clear errors when they are missing or do not fit the model (``num_actions=None``: actions of any width)."""
     path = start_states_path(obj, hand)
     hint = f"run `python tools/capture_start_states.py --object {obj} --hands {hand}`"
     if not path.is_file():
@@ -113,9 +113,9 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
     widths = {"qpos": nq, "qvel": nv, "targets": nu, "actions": num_actions, "mount_offset": 3, "object_xy0": 2}
     for name, width in widths.items():
         got = getattr(states, name)
-        if got.ndim != 2 or got.shape[1] != width or got.shape[0] != len(states):
+        if got.ndim != 2 or (width is not None and got.shape[1] != width) or got.shape[0] != len(states):
             raise AssetError(f"start states {path}: {name} has shape {tuple(got.shape)}, the model needs "
-                             f"({len(states)}, {width}); {hint}")
+                             f"({len(states)}, {width or 'any'}); {hint}")
     if states.stage.shape != (len(states),) or bool(((states.stage < 0) | (states.stage >= len(STAGES))).any()):
         raise AssetError(f"start states {path}: stage labels must be {len(states)} indices into "
                          f"{list(STAGE_NAMES)}; {hint}")
