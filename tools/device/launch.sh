@@ -5,13 +5,15 @@
 # call that carries .devassets and the last wheel part; the jobs run from a copy of the tree in ~/work, so later
 # calls need not carry anything for them.
 # usage: OBJS="006_mustard_bottle 031_spoon" STOP_IN=1260 LIMIT=560 bash tools/device/launch.sh [train_teacher args]
-#   OBJS     one teacher each (8192 envs, fresh, evaluated on every hand after training; run.sh teacher)
+#   OBJS     one teacher each (8192 envs, fresh, evaluated on every hand after training; run.sh teacher); obj@tag
+#            is another teacher of obj in ~/runs/obj-tag (run.sh TAG), its arguments in EXTRA_obj_tag, e.g.
+#            OBJS="025_mug 025_mug@mt_raw_a" EXTRA_025_mug_mt_raw_a="--method mt_raw_a"
 #   STOP_IN  seconds from now at which every teacher stops training (train_teacher --stop-at), however long its
 #            kernels took to compile; its evaluation comes after (HARD = STOP_IN + EVAL_S kills a job that hangs)
 #   INIT=1   a teacher whose slim checkpoint <obj>-model_N-slim.pt earlier calls copied to ~/ckpt-in continues that
 #            run (train_teacher --init-from: its weights and iteration count, a fresh optimizer)
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
-#   EXTRA_<obj>="args": more train_teacher arguments for that object's teacher alone (the object's name with every
+#   EXTRA_<obj>="args": more train_teacher arguments for that object's teacher alone (the job's name with every
 #            character but letters and digits as _; no spaces inside an argument), e.g.
 #            EXTRA_006_mustard_bottle="--recipe grasp-curriculum-tall" (the last --recipe wins)
 #   DISTILL=objs: also distil those objects' teachers into a student (run.sh distill: teachers trained on this
@@ -20,6 +22,7 @@
 #            finetune; no_pretrain: the comparison from scratch; FINETUNE_ARGS: more finetune arguments)
 #   THEN=s   DISTILL and FINETUNE wait for this call's teachers (OBJS) to stop training and then train for THEN
 #            seconds (without THEN they start at once and stop with the teachers: teachers carried in)
+#   BENCH_STUDENT=1: also time the student's DAgger update (run.sh bench-student: tools/bench_student.py)
 #   CHECK=1: also check the CUDA-graph step (run.sh check: 1024 envs, the mug, against the eager step)
 #   LIMIT    seconds this call may use; the rest of it is spent watching. OBJS may be empty (only the evaluation).
 # Each job writes to ~/jobs/<name>/ (its run-<name>.tgz and slim checkpoint, rc when done; not ~/out, which on the
@@ -47,11 +50,12 @@ start_job() {  # name, then the run.sh arguments: in its own session, output in 
 }
 stop_at=$(( $(date +%s) + ${STOP_IN:-1200} ))
 train_hard=$(( ${STOP_IN:-1200} + ${EVAL_S:-420} ))  # a training job's cap: to its stop, then its evaluation
-for o in ${OBJS:-}; do
-  init=(); ck=$(ls -v $HOME/ckpt-in/$o-model_*-slim.pt 2>/dev/null | tail -1)
+for spec in ${OBJS:-}; do  # object or object@tag (a second teacher of one object, e.g. a baseline)
+  o=${spec%@*}; tag=; [ "$spec" != "$o" ] && tag=${spec#*@}; name=$o${tag:+-$tag}
+  init=(); ck=$(ls -v $HOME/ckpt-in/$name-model_*-slim.pt 2>/dev/null | tail -1)
   [ "${INIT:-0}" = 1 ] && [ -n "$ck" ] && init=(--init-from $ck)  # continue an earlier session's run
-  extra_var=EXTRA_$(echo "$o" | tr -c 'A-Za-z0-9\n' _); extra=(${!extra_var:-})  # this object's own arguments
-  HARD=$train_hard SLIM=1 SAVE=${SAVE:-25} start_job $o teacher $o 600 fresh train+test \
+  extra_var=EXTRA_$(echo "$name" | tr -c 'A-Za-z0-9\n' _); extra=(${!extra_var:-})  # this teacher's own arguments
+  TAG=$tag HARD=$train_hard SLIM=1 SAVE=${SAVE:-25} start_job $name teacher $o 600 fresh train+test \
     --eval-episodes ${EPISODES:-512} --no-record --stop-at $stop_at "${init[@]}" "$@" "${extra[@]}"
 done
 if [ -n "${EVAL_CKPT:-}" ]; then
@@ -73,6 +77,10 @@ for spec in ${FINETUNE:-}; do  # hand:object[:no_pretrain]
   START_AT=$then_at HARD=$then_hard PRETRAINED=$([ "$how" = no_pretrain ] && echo 0 || echo 1) start_job $name \
     finetune $name $hand $obj --stop-at $then_stop ${FINETUNE_ARGS:-}
 done
+if [ "${BENCH_STUDENT:-0}" = 1 ]; then  # the student's DAgger update by layout and matmul precision (under a minute,
+  # while the teachers compile their kernels on the CPU)
+  HARD=${EVAL_S:-420} start_job bench-student bench-student --device cuda --steps 10
+fi
 if [ "${CHECK:-0}" = 1 ]; then  # the CUDA-graph step against the eager one (tools/check_step_graph.py, a JSON)
   HARD=${EVAL_S:-420} start_job step-graph-check check --envs 1024 --steps 48 --object 025_mug
 fi

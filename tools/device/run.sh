@@ -6,6 +6,7 @@
 #        [HARD=s] [ENVS=n] bash tools/device/run.sh distill NAME OBJS [train_student args]
 #        [HARD=s] [ENVS=n] [PRETRAINED=0] bash tools/device/run.sh finetune NAME HAND OBJ [finetune args]
 #        bash tools/device/run.sh bench [bench_env args...]
+#        bash tools/device/run.sh bench-student [bench_student args...]
 #        bash tools/device/run.sh check [check_step_graph args...]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); run dir
 # ~/runs/OBJ[-TAG]; results, events and log in $OUT/run-OBJ[-TAG].tgz, the newest checkpoint split into 15 MB parts
@@ -40,10 +41,11 @@ if [ -n "${START_AT:-}" ]; then
   echo "waiting until $(date -u -d @$START_AT +%H:%M:%S) UTC"
   while [ "$(date +%s)" -lt "$START_AT" ]; do sleep 5; done
 fi
-if [ "$mode" = bench ] || [ "$mode" = check ]; then
+if [ "$mode" = bench ] || [ "$mode" = bench-student ] || [ "$mode" = check ]; then
   # line by line into $OUT/<mode>.log (appended: several runs in one call), so a call cut short still brings back
   # what was measured; check: tools/check_step_graph.py (the CUDA-graph step against the eager one)
-  tool=tools/bench_env.py; [ "$mode" = check ] && tool=tools/check_step_graph.py
+  declare -A tools=([bench]=tools/bench_env.py [bench-student]=tools/bench_student.py [check]=tools/check_step_graph.py)
+  tool=${tools[$mode]}
   python3 -u $tool --results-dir $OUT/results "$@" 2>&1 | grep --line-buffered -v Warning \
     | tee -a $OUT/$mode.log | tail -40
   exit "${PIPESTATUS[0]}"
