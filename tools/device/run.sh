@@ -53,13 +53,15 @@ fi
 if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-separated), into $OUT/run-NAME.tgz
   NAME=$1; CK=$2; RULES=$3; shift 3; RES_DIR=$HOME/results/$NAME; mkdir -p $RES_DIR
   export WARP_CACHE_PATH=$HOME/warpcache
+  failed=0
   for rule in ${RULES//,/ }; do
     timeout ${HARD:-520} python3 -m crossdex.rl.eval_cli --ckpt $CK --results-dir $RES_DIR --success-rule $rule "$@" \
       > $HOME/eval-$NAME-$rule.log 2>&1
-    echo "[$NAME] eval $rule rc=$?"; grep -E "Error|success|result" $HOME/eval-$NAME-$rule.log | tail -4
+    rc=$?; [ $rc = 0 ] || failed=$rc
+    echo "[$NAME] eval $rule rc=$rc"; grep -E "Error|success|result" $HOME/eval-$NAME-$rule.log | tail -4
   done
   tar czf $OUT/run-$NAME.tgz -C $HOME results/$NAME $(cd $HOME && ls eval-$NAME-*.log)
-  exit 0
+  exit $failed  # the first failing rule's status (every rule still ran)
 fi
 if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separated) into $OUT/run-NAME.tgz: each
   # teacher from ~/runs/<obj>/model_N.pt (trained on this machine) or else ~/ckpt-in/<obj>-model_N-slim.pt

@@ -94,10 +94,10 @@ def evaluate_outcomes(env: GraspEnv, policy: Policy, episodes_per_hand: int, cri
 
 
 def evaluate(env: GraspEnv, policy: Policy, episodes_per_hand: int, criterion_steps: int = 30,
-             rest_pose: bool = True) -> dict[str, float]:
-    """Success rate per hand with a deterministic ``policy`` (all objects of the env pooled; ``rest_pose``: as in
-    :func:`rollout_counts`)."""
-    outcomes = evaluate_outcomes(env, policy, episodes_per_hand, criterion_steps, rest_pose=rest_pose)
+             rest_pose: bool = True, success_rule: str = "consecutive") -> dict[str, float]:
+    """Success rate per hand with a deterministic ``policy`` (all objects of the env pooled; ``rest_pose`` and
+    ``success_rule``: as in :func:`rollout_counts`)."""
+    outcomes = evaluate_outcomes(env, policy, episodes_per_hand, criterion_steps, success_rule, rest_pose)
     return {h: r["success"] for h, r in outcomes.items()}
 
 
