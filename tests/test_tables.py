@@ -143,6 +143,27 @@ def test_main_table_pools_runs_and_objects(tables):
     assert t.row("vision student, paper (Yuan et al. 2025)")["train avg"] == "0.800"
 
 
+def test_retarget_table_shows_each_objectives_net_error_over_its_newest_nets(tmp_path):
+    def net(name: str, hand: str, objective: str, err: float, date: str, k: int = 9) -> None:
+        _write(tmp_path, name, "retarget_train", {"hand": hand, "fingertip_err_mm": err},
+               {"k": k, "objective": objective}, date=date, device="cpu")
+
+    net("p-shadow", "shadow", "position", 1.0, "2026-12-20T10:00:00+00:00")
+    net("p-leap", "leap", "position", 3.0, "2026-12-20T10:00:00+00:00")
+    net("d-leap-old", "leap", "dexpilot", 100.0, "2026-12-19T10:00:00+00:00")  # replaced by the newer net
+    net("d-leap", "leap", "dexpilot", 12.0, "2026-12-21T10:00:00+00:00")
+    net("d-leap-k3", "leap", "dexpilot", 50.0, "2026-12-22T10:00:00+00:00", k=3)  # another k: not this table
+    results, _ = load_results(tmp_path)
+    t = build_tables(results)
+    retarget = t["retarget"]
+    assert retarget.columns[2] == "net vs optimizer, mm"
+    assert retarget.row("position")["net vs optimizer, mm"] == "2.0 (shadow, leap)"
+    assert retarget.row("DexPilot (default)")["net vs optimizer, mm"] == "12.0 (leap)"
+    assert retarget.row("vector")["net vs optimizer, mm"] == NOT_RUN
+    other = {row[0]: row for row in t["other"].rows}
+    assert other["retarget_train"][1] == "1"  # only the k = 3 net is left untabulated
+
+
 def test_ablations_do_not_leak_into_the_main_rows(tables):
     t = tables[0]
     for row in t["main"].rows:
@@ -240,7 +261,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
     for title in ("## Main results", "## Main results, the official code's test", "## Finetuning on an unseen hand", "## Ablation: retargeting objective",
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
-    assert "| vector | paper | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
+    assert "| vector | paper | not run | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
     assert "from the 18 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])

@@ -535,11 +535,41 @@ class Tabulator:
 
     def retarget_table(self) -> Table:
         labels = {"position": "position", "vector": "vector", "dexpilot": "DexPilot (default)"}
-        return self.ablation_table("Ablation: retargeting objective", "objective",
-                                   [(labels.get(o, o), {"objective": o}) for o in ablation_choices("objective")],
-                                   self.paper["retarget_ablation"],
-                                   "State teachers; train avg = mean over the training hands, unseen avg over the "
-                                   "unseen hands, each a mean over objects.")
+        t = self.ablation_table("Ablation: retargeting objective", "objective",
+                                [(labels.get(o, o), {"objective": o}) for o in ablation_choices("objective")],
+                                self.paper["retarget_ablation"],
+                                "State teachers; train avg = mean over the training hands, unseen avg over the "
+                                "unseen hands, each a mean over objects. Net vs optimizer: the k = 9 retarget "
+                                "networks' mean fingertip distance to their optimizer's solution on held-out poses "
+                                "(mm, mean over the hands named in brackets; the newest net per hand), from "
+                                "`retarget_train` results.")
+        fit = self.retarget_fit()
+        by_label = {labels.get(o, o): o for o in ablation_choices("objective")}
+        t.columns.insert(2, "net vs optimizer, mm")
+        for row in t.rows:
+            row.insert(2, fit.get(by_label[row[0]], NOT_RUN))
+        return t
+
+    def retarget_fit(self, k: int = 9) -> dict[str, str]:
+        """Objective -> cell: the mean over hands of the newest k-eigengrasp net's ``fingertip_err_mm`` per hand,
+        with those hands."""
+        newest: dict[tuple[str, str], Result] = {}
+        for r in self.results:
+            if r.kind != "retarget_train" or r.config.get("k") != k:
+                continue
+            hand, objective, err = r.metrics.get("hand"), r.config.get("objective"), r.metrics.get("fingertip_err_mm")
+            if not isinstance(err, (int, float)) or not isinstance(hand, str) or not isinstance(objective, str):
+                continue
+            self.matched.add(id(r))
+            key = (objective, hand)
+            if key not in newest or r.date > newest[key].date:
+                newest[key] = r
+        cells = {}
+        for objective in {o for o, _ in newest}:
+            hands = paper_order(h for o, h in newest if o == objective)
+            err = _mean(newest[(objective, h)].metrics["fingertip_err_mm"] for h in hands)
+            cells[objective] = f"{err:.1f} ({'all six hands' if hands == list(HAND_ORDER) else ', '.join(hands)})"
+        return cells
 
     def eigengrasp_table(self) -> Table:
         default = default_ablations("crossdex")["k"]
