@@ -22,7 +22,7 @@ import torch
 
 from crossdex.errors import ConfigError, run_command
 from crossdex.results import write_result
-from crossdex.rl.dagger import MATMUL_PRECISIONS, load_dagger_cfg
+from crossdex.rl.dagger import MATMUL_PRECISIONS, behaviour_cloning_step, load_dagger_cfg
 from crossdex.rl.student import StudentPolicy
 
 LAYOUTS = {"per_point": False, "pool_first": True}  # name -> StudentCfg.pool_before_mlp
@@ -58,11 +58,7 @@ def measure(layout: str, precision: str, args: argparse.Namespace) -> dict:
     labels = torch.rand(args.batch, args.actions, device=device, generator=gen) * 2 - 1
 
     def update() -> None:
-        loss = torch.nn.functional.mse_loss(net(obs), labels)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(net.parameters(), dagger.max_grad_norm)
-        optimizer.step()
+        behaviour_cloning_step(net, optimizer, obs, labels, dagger.max_grad_norm)
 
     def infer() -> None:
         with torch.no_grad():

@@ -29,6 +29,18 @@ from crossdex.rl.student import StudentCfg, StudentPolicy, build_student
 MATMUL_PRECISIONS = ("highest", "high", "medium")
 
 
+def behaviour_cloning_step(student: torch.nn.Module, optimizer: torch.optim.Optimizer, inputs: torch.Tensor,
+                           labels: torch.Tensor, max_grad_norm: float) -> torch.Tensor:
+    """One minibatch of DAgger's update: MSE to the teachers' actions, backward, gradient clipping, optimizer step;
+    returns the loss (detached, on the device)."""
+    loss = torch.nn.functional.mse_loss(student(inputs), labels)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(student.parameters(), max_grad_norm)
+    optimizer.step()
+    return loss.detach()
+
+
 @dataclass(frozen=True)
 class DaggerCfg:
     num_steps_per_env: int = 8
@@ -124,12 +136,9 @@ class DaggerTrainer:
             order = torch.randperm(n, device=self.device)
             for start in range(0, n - batch + 1, batch):
                 ids = order[start:start + batch]
-                loss = torch.nn.functional.mse_loss(self.student(inputs[ids]), labels[ids])
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(self.student.parameters(), self.cfg.max_grad_norm)
-                self.optimizer.step()
-                losses.append(float(loss.detach()))
+                loss = behaviour_cloning_step(self.student, self.optimizer, inputs[ids], labels[ids],
+                                              self.cfg.max_grad_norm)
+                losses.append(float(loss))
         return sum(losses) / len(losses)
 
     def learn(self, total_iterations: int, time_limit_s: float | None = None, run_dir: Path | None = None) -> int:
