@@ -57,7 +57,7 @@ if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-
   for rule in ${RULES//,/ }; do
     timeout ${HARD:-520} python3 -m crossdex.rl.eval_cli --ckpt $CK --results-dir $RES_DIR --success-rule $rule "$@" \
       > $HOME/eval-$NAME-$rule.log 2>&1
-    rc=$?; [ $rc = 0 ] || failed=$rc
+    rc=$?; [ $failed = 0 ] && failed=$rc
     echo "[$NAME] eval $rule rc=$rc"; grep -E "Error|success|result" $HOME/eval-$NAME-$rule.log | tail -4
   done
   tar czf $OUT/run-$NAME.tgz -C $HOME results/$NAME $(cd $HOME && ls eval-$NAME-*.log)
