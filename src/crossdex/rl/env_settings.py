@@ -116,4 +116,3 @@ def inherited_overrides(pretrained: dict | None, env: dict[str, Any] | None = No
             mine["start_state_stages"] = list(start_stages)
     return {"env_overrides": mine, "scene_overrides": dict(before.get("scene_overrides") or {}), "ppo_overrides": {},
             "recipe": before.get("recipe")}
-
