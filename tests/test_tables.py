@@ -184,6 +184,7 @@ def test_ablations_do_not_leak_into_the_main_rows(tables):
     nine = t["eigengrasps"].row("9 (default)")
     assert (nine["recipe"], nine["train avg"], nine["objects"]) == ("—", "main table", "—")
     assert t["eigengrasps"].row("18")["train avg"] == NOT_RUN
+    assert t["eigengrasps"].rows[-1][0] == "45 (raw MANO joints)"  # the identity basis: joint angles as actions
     assert t["randomization"].row("mount randomization off")["train avg"] == "0.250*"
     assert t["randomization"].row("mount randomization on (default)")["train avg"] == dexpilot["train avg"]
     assert t["randomization"].row("hand label observed")["unseen avg"] == NOT_RUN

@@ -573,9 +573,12 @@ class Tabulator:
 
     def eigengrasp_table(self) -> Table:
         default = default_ablations("crossdex")["k"]
+        names = {default: f"{default} (default)", "45": "45 (raw MANO joints)"}
         return self.ablation_table("Ablation: number of eigengrasps k", "k",
-                                   [(f"{k} (default)" if k == default else k, {"k": k})
-                                    for k in ablation_choices("k")])
+                                   [(names.get(k, k), {"k": k}) for k in ablation_choices("k")],
+                                   note="k = 45 is the raw 45-d MANO action: CrossDex's GRAB file of 45 components has the "
+                                        "identity as its basis, so its coordinates are the standardized finger "
+                                        "joint angles within per-joint bounds (docs/human-hand.md).")
 
     def randomization_table(self) -> Table:
         rows = [("mount randomization on (default)", {}), ("mount randomization off", {"mount_randomization": "off"}),
