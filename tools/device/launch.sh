@@ -37,7 +37,7 @@ work=$HOME/work
 if [ ! -d $work/.devassets ]; then  # a snapshot of the tree and assets for the background jobs (once: later calls
   [ -d .devassets ] || { echo "no .devassets: carry it in the first launch call" >&2; exit 1; }  # add jobs to it)
   mkdir -p $work
-  tar cf - --exclude=./.devwheels --exclude=./.devkernels --exclude=./.devckpt --exclude=./.devslim --exclude=./.git . | tar xf - -C $work
+  tar cf - --exclude=./.devwheels --exclude=./.devkernels --exclude=./.devnets --exclude=./.devckpt --exclude=./.devslim --exclude=./.git . | tar xf - -C $work
 fi
 start_job() {  # name, then the run.sh arguments: in its own session, output in ~/bg-<name>.log, rc in ~/jobs/<name>/rc
   local name=$1; shift

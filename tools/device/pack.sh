@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Pack what a run on a GPU machine without these packages or assets needs beside the working tree (git-ignored):
-#   .devassets/        robots, the objects OBJS, eigengrasps, built objects, retarget nets, start states, the commit
+#   .devassets/        robots, the objects OBJS, eigengrasps, built objects, the k = 9 retarget nets, start states, the commit
+#   .devnets/n1..nM    the other retarget nets (the k ablation's), 44 MB per folder, one staging call each
 #   .devwheels/x1..xN  the wheels staged by ../shared/device/stage-wheels.sh (.devwheels/p*), unpacked into one
 #                      site folder, xz-compressed and cut into PART-sized parts (default 45M: 3 parts instead of 6;
 #                      x1 and x2 each fit one call's 64 MiB with the working tree and room for it to grow, and the
@@ -15,7 +16,7 @@ objs=$(.venv/bin/python -c "import sys; from crossdex.objects.catalog import res
 print(*resolve_objects(sys.argv[1].replace(' ', ',')))" "${1:-ycb5}")  # names or a set, through the catalog
 assets="${CROSSDEX_ASSETS:-../shared/assets}" reference="${CROSSDEX_REFERENCE:-../shared/reference}"
 cache="${CROSSDEX_CACHE:-.cache}"
-for p in /.devassets/ /.devwheels/ /.devkernels/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done
+for p in /.devassets/ /.devnets/ /.devwheels/ /.devkernels/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done
 
 rm -rf .devassets && mkdir -p .devassets/assets/objects/ycb .devassets/cache/objects .devassets/cache/retarget
 cp -r "$assets/robots" "$assets/README.md" "$assets/robots_manifest.json" .devassets/assets/
@@ -25,9 +26,17 @@ for o in $objs; do
   cp -r "$assets/objects/ycb/$o" .devassets/assets/objects/ycb/
   cp -r "$cache/objects/$o" .devassets/cache/objects/
 done
+# the k = 9 nets (every objective) ride with .devassets; the k ablation's go to .devnets/n1, n2, ... of at most
+# NETS_MB (44) MB each, one staging call each: `mkdir -p ~/cache && cp -r .devnets/nN/. ~/cache/` (run.sh's cache)
+rm -rf .devnets && bin=1 used=0
 for net in "$cache"/retarget/*/net-*.pt; do
-  hand=$(basename "$(dirname "$net")"); mkdir -p ".devassets/cache/retarget/$hand"
-  cp "$net" "${net%.pt}.json" ".devassets/cache/retarget/$hand/"
+  hand=$(basename "$(dirname "$net")") dest=.devassets/cache/retarget/$hand
+  if [[ $(basename "$net") != net-k9-* ]]; then
+    kb=$(du -k "$net" | cut -f1)
+    if [ $((used + kb)) -gt $((${NETS_MB:-44} * 1024)) ]; then bin=$((bin + 1)) used=0; fi
+    used=$((used + kb)) dest=.devnets/n$bin/retarget/$hand
+  fi
+  mkdir -p "$dest" && cp "$net" "${net%.pt}.json" "$dest/"
 done
 if [ -d "$cache/start_states" ]; then  # captured grasps (tools/capture_start_states.py) for start_state_fraction
   mkdir -p .devassets/cache/start_states
@@ -36,7 +45,8 @@ if [ -d "$cache/start_states" ]; then  # captured grasps (tools/capture_start_st
   done
 fi
 git rev-parse HEAD > .devassets/commit
-echo ".devassets: $(du -sh .devassets | cut -f1) ($(ls .devassets/cache/retarget | wc -l) retarget nets)"
+echo ".devassets: $(du -sh .devassets | cut -f1) ($(ls .devassets/cache/retarget/*/net-*.pt | wc -l) retarget nets)"
+[ -d .devnets ] && echo ".devnets: $(du -sh .devnets/n* | tr '\t\n' ' ')(the k ablation's nets)"
 
 ls .devwheels/p*/part.* > /dev/null || { echo "no .devwheels/p*: run bash ../shared/device/stage-wheels.sh" >&2; exit 1; }
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT

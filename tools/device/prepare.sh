@@ -5,7 +5,8 @@
 # and the staged wheels. Each step is skipped
 # when its output exists, so a second run only packs again.
 # usage: [OBJS="025_mug 031_spoon"] [START_OBJS="025_mug"] [OBJECTIVES="dexpilot position vector"]
-#          bash tools/device/prepare.sh
+#          [KS="1 3 18 36 45"] bash tools/device/prepare.sh
+# (KS: the k ablation's DexPilot nets, packed into .devnets/, which takes staging calls of its own: pack.sh)
 # (OBJECTIVES: whose retarget nets, 2-2.5 min each on the CPU; with all three .devassets is ~48 MB, too much to carry
 #  beside the last wheel part: copy .devwheels/x3 to ~/stage in a call of its own, as x1 and x2)
 # (CPU, 2 cores: about 10 min for the nets, 20 s for the five objects, 5 min per start-state bank, 3 min to pack:
@@ -18,13 +19,14 @@ objs="${OBJS:-ycb5}"  # names or a set (crossdex.objects.catalog), resolved by b
 start_objs="${START_OBJS:-$($py -c "import sys; from crossdex.objects.catalog import resolve_objects
 print(*resolve_objects(sys.argv[1].replace(' ', ',')))" "$objs")}"  # default: every object packed
 # what is missing, by the project's own registry and file names (net_paths, start_states_path)
-for objective in ${OBJECTIVES:-dexpilot}; do  # the retargeting ablation's too: OBJECTIVES="dexpilot position vector"
-  missing_nets=$($py -c "import sys; from crossdex.hands import resolve_hands; from crossdex.retarget.network import \
-net_paths; print(','.join(h for h in resolve_hands('all') if not net_paths(h, objective=sys.argv[1])[0].exists()))" \
-    "$objective")
-  if [ -n "$missing_nets" ]; then
-    $py -m crossdex.retarget.cli --hand "$missing_nets" --objective "$objective" --samples 10000 --workers 2 \
-      --no-result
+missing_nets() {  # K OBJECTIVE: the hands without that net, comma-separated
+  $py -c "import sys; from crossdex.hands import resolve_hands; from crossdex.retarget.network import net_paths
+print(','.join(h for h in resolve_hands('all') if not net_paths(h, int(sys.argv[1]), sys.argv[2])[0].exists()))" "$@"
+}
+for net in $(for o in ${OBJECTIVES:-dexpilot}; do echo 9:$o; done; for k in ${KS:-}; do echo $k:dexpilot; done); do
+  k=${net%%:*} objective=${net#*:}; hands=$(missing_nets $k $objective)
+  if [ -n "$hands" ]; then
+    $py -m crossdex.retarget.cli --hand "$hands" --k $k --objective $objective --samples 10000 --workers 2 --no-result
   fi
 done
 $py tools/build_objects.py --objects "$(echo $objs | tr ' ' ,)" --jobs 1 --out "$(mktemp -d)"
