@@ -152,7 +152,8 @@ def test_retarget_table_shows_each_objectives_net_error_over_its_newest_nets(tmp
     net("p-leap", "leap", "position", 3.0, "2026-12-20T10:00:00+00:00")
     net("d-leap-old", "leap", "dexpilot", 100.0, "2026-12-19T10:00:00+00:00")  # replaced by the newer net
     net("d-leap", "leap", "dexpilot", 12.0, "2026-12-21T10:00:00+00:00")
-    net("d-leap-k3", "leap", "dexpilot", 50.0, "2026-12-22T10:00:00+00:00", k=3)  # another k: not this table
+    net("d-leap-k3", "leap", "dexpilot", 50.0, "2026-12-22T10:00:00+00:00", k=3)  # another k: the k table
+    net("p-leap-k3", "leap", "position", 7.0, "2026-12-22T10:00:00+00:00", k=3)  # k ablation: DexPilot nets only
     results, _ = load_results(tmp_path)
     t = build_tables(results)
     retarget = t["retarget"]
@@ -160,8 +161,13 @@ def test_retarget_table_shows_each_objectives_net_error_over_its_newest_nets(tmp
     assert retarget.row("position")["net vs optimizer, mm"] == "2.0 (shadow, leap)"
     assert retarget.row("DexPilot (default)")["net vs optimizer, mm"] == "12.0 (leap)"
     assert retarget.row("vector")["net vs optimizer, mm"] == NOT_RUN
+    k = t["eigengrasps"]
+    assert k.columns[2] == "net vs optimizer, mm"
+    assert (k.row("3")["net vs optimizer, mm"], k.row("9 (default)")["net vs optimizer, mm"]) == ("50.0 (leap)",
+                                                                                                 "12.0 (leap)")
+    assert k.row("45 (raw MANO joints)")["net vs optimizer, mm"] == NOT_RUN
     other = {row[0]: row for row in t["other"].rows}
-    assert other["retarget_train"][1] == "1"  # only the k = 3 net is left untabulated
+    assert other["retarget_train"][1] == "1"  # only the k = 3 position net is left untabulated
 
 
 def test_ablations_do_not_leak_into_the_main_rows(tables):

@@ -350,6 +350,14 @@ class Table:
         return "\n".join(lines) + "\n"
 
 
+def with_fit_column(t: Table, fit: dict[str, str]) -> Table:
+    """``t`` with a "net vs optimizer, mm" column after the recipe: each row's cell from ``fit`` by its first cell."""
+    t.columns.insert(2, "net vs optimizer, mm")
+    for row in t.rows:
+        row.insert(2, fit.get(row[0], NOT_RUN))
+    return t
+
+
 def paper_order(hands: Iterable[str]) -> list[str]:
     """Hands in the paper's column order (Shadow, Allegro, SVH, Ability; LEAP, Inspire), others after."""
     return sorted(hands, key=lambda h: (HAND_ORDER.index(h) if h in HAND_ORDER else len(HAND_ORDER), h))
@@ -544,18 +552,16 @@ class Tabulator:
                                 "(mm, mean over the hands named in brackets; the newest net per hand), from "
                                 "`retarget_train` results.")
         fit = self.retarget_fit()
-        by_label = {labels.get(o, o): o for o in ablation_choices("objective")}
-        t.columns.insert(2, "net vs optimizer, mm")
-        for row in t.rows:
-            row.insert(2, fit.get(by_label[row[0]], NOT_RUN))
-        return t
+        return with_fit_column(t, {labels.get(o, o): fit.get(o, NOT_RUN) for o in ablation_choices("objective")})
 
-    def retarget_fit(self, k: int = 9) -> dict[str, str]:
-        """Objective -> cell: the mean over hands of the newest k-eigengrasp net's ``fingertip_err_mm`` per hand,
-        with those hands."""
+    def retarget_fit(self, k: int = 9, objectives: Sequence[str] | None = None) -> dict[str, str]:
+        """Objective (of ``objectives``, default all) -> cell: the mean over hands of the newest k-eigengrasp net's
+        ``fingertip_err_mm`` per hand, with those hands."""
         newest: dict[tuple[str, str], Result] = {}
         for r in self.results:
             if r.kind != "retarget_train" or r.config.get("k") != k:
+                continue
+            if objectives is not None and r.config.get("objective") not in objectives:
                 continue
             hand, objective, err = r.metrics.get("hand"), r.config.get("objective"), r.metrics.get("fingertip_err_mm")
             if not isinstance(err, (int, float)) or not isinstance(hand, str) or not isinstance(objective, str):
@@ -574,11 +580,14 @@ class Tabulator:
     def eigengrasp_table(self) -> Table:
         default = default_ablations("crossdex")["k"]
         names = {default: f"{default} (default)", "45": "45 (raw MANO joints)"}
-        return self.ablation_table("Ablation: number of eigengrasps k", "k",
-                                   [(names.get(k, k), {"k": k}) for k in ablation_choices("k")],
-                                   note="k = 45 is the raw 45-d MANO action: CrossDex's GRAB file of 45 components has the "
-                                        "identity as its basis, so its coordinates are the standardized finger "
-                                        "joint angles within per-joint bounds (docs/human-hand.md).")
+        t = self.ablation_table("Ablation: number of eigengrasps k", "k",
+                                [(names.get(k, k), {"k": k}) for k in ablation_choices("k")],
+                                note="k = 45 is the raw 45-d MANO action: CrossDex's GRAB file of 45 components "
+                                     "has the identity as its basis, so its coordinates are the standardized "
+                                     "finger joint angles within per-joint bounds (docs/human-hand.md). Net vs "
+                                     "optimizer: the DexPilot networks of that k, as in the retargeting table.")
+        return with_fit_column(t, {names.get(k, k): self.retarget_fit(int(k), ["dexpilot"]).get("dexpilot", NOT_RUN)
+                                   for k in ablation_choices("k")})
 
     def randomization_table(self) -> Table:
         rows = [("mount randomization on (default)", {}), ("mount randomization off", {"mount_randomization": "off"}),
