@@ -8,12 +8,17 @@ maximum, through the hand's retarget network or, on a fresh CI machine, the stan
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import mujoco
+import numpy as np
 import pytest
+import torch
 from conftest import compiled_scene
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import GraspScript, height_reference, object_top, run_scripted_grasp
+from crossdex.envs.scripted_grasp import (GraspScript, along, height_reference, object_extent, object_top,
+                                          run_scripted_grasp, side_script, side_waypoints)
 from crossdex.scene.config import load_scene_cfg
 from crossdex.scene.objects import BOX_HALF_SIZE
 
@@ -46,3 +51,45 @@ def test_grasp_heights_rise_only_for_an_object_taller_than_the_grasp_height():
     low = GraspScript(above_com=(0.13, 0.0, 0.2), below_top=0.005)
     raised = height_reference(m, d, body, low)
     assert raised[2] == pytest.approx(top - 0.005, abs=1e-6) and raised[:2] == pytest.approx(d.xipos[body][:2])
+
+
+def test_object_extent_is_the_box_face_along_any_axis():
+    m, _ = compiled_scene("allegro", "box")
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    body = m.body("object").id
+    centre = d.xipos[body]
+    for axis in np.eye(3):
+        for sign in (1.0, -1.0):
+            assert object_extent(m, d, body, sign * axis) == pytest.approx(sign * centre @ axis + BOX_HALF_SIZE,
+                                                                           abs=1e-6)
+
+
+def test_along_a_polyline_gives_equal_shares_to_its_segments():
+    points = torch.tensor([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]])
+    assert along(points, 0.0).tolist() == [0.0, 0.0] and along(points, 1.0).tolist() == [1.0, 2.0]
+    assert along(points, 0.25).tolist() == [0.5, 0.0] and along(points, 0.75).tolist() == [1.0, 1.0]
+    assert along(points[:1], 0.5).tolist() == [0.0, 0.0]
+
+
+def test_side_approach_faces_the_object_from_the_arm_and_moves_in_small_steps():
+    env = GraspEnv(load_env_cfg(num_envs=1, hands=["allegro"], objects=["box"], device="cpu",
+                                allow_standin_retarget=True))
+    script = replace(side_script(), above_com=(0.15, 0.04, 0.42))  # the box is low: grasp 4 cm over its centre
+    path = side_waypoints(env, 0, 0.03, script)
+    assert [len(leg) for leg in path] == [script.path_points] * 4  # over, behind, grasp, lifted
+    g = env.groups[0]
+    m, d = g.mjm, mujoco.MjData(g.mjm)
+    mujoco.mj_forward(m, d)
+    centre = d.xipos[g.obj_body].copy()
+    d.qpos[g.arm_qadr.numpy()] = path[2][-1].numpy()  # at the grasp
+    mujoco.mj_kinematics(m, d)
+    rot = d.site_xmat[g.palm_site].reshape(3, 3)
+    # the arm's base lies on -x of the object: the palm faces +x, the fingers point to -y (finger_side -1)
+    assert rot @ np.asarray(g.hand.retarget.palm_normal) @ [1.0, 0.0, 0.0] > 0.97
+    assert rot @ np.asarray(g.hand.retarget.finger_axis) @ [0.0, -1.0, 0.0] > 0.97
+    palm = d.site_xpos[g.palm_site]
+    expected = centre + [-(BOX_HALF_SIZE + script.standoff), 0.03, 0.04]  # behind the face, back along -fingers
+    assert palm == pytest.approx(expected, abs=0.01)
+    steps = [float((b - a).abs().max()) for leg in path[:3] for a, b in zip(leg[:-1], leg[1:])]
+    assert max(steps) < 0.5, max(steps)  # a dense way in: no joint moves more than 0.5 rad between two points

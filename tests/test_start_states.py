@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import GraspScript
+from crossdex.envs.scripted_grasp import GraspScript, side_script
 from crossdex.envs.start_states import (STAGE_NAMES, STAGES, capture_grasp_states, parse_stages, save_start_states,
                                         start_states_path)
 from crossdex.errors import AssetError, ConfigError
@@ -70,6 +70,9 @@ def test_capture_rejects_unknown_stages():
 def test_stages_are_taken_in_the_order_of_the_script():
     steps = {name: stage.step(GraspScript()) for name, stage in STAGES.items()}
     assert steps == {"reach": 30, "approach": 120, "pregrasp": 180, "grasp": 240}
+    # the side approach: a quarter into the 300 steps from the rest pose, then the ends of its next three phases
+    steps = {name: stage.step(side_script()) for name, stage in STAGES.items()}
+    assert steps == {"reach": 75, "approach": 360, "pregrasp": 420, "grasp": 480}
 
 
 def test_reach_and_approach_states_lie_between_the_rest_pose_and_the_object(tmp_path, monkeypatch):

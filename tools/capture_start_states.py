@@ -8,6 +8,7 @@ the arm's way from the rest pose (a reverse curriculum). Writes
 ``<cache>/start_states/<object>/<hand>.npz``; then train with, e.g., ``--env start_state_fraction=0.5``.
 
     python tools/capture_start_states.py --object 025_mug --hands shadow,allegro,svh,ability
+    python tools/capture_start_states.py --object 006_mustard_bottle --approach side   # a tall object
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import time
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs
+from crossdex.envs.scripted_grasp import add_grasp_cli_args, approach_script, grasp_cli_inputs
 from crossdex.envs.start_states import capture_grasp_states, parse_stages, save_start_states, start_states_path
 from crossdex.errors import run_command
 
@@ -41,7 +42,7 @@ def main(argv: list[str] | None = None) -> dict[str, int]:
     set_backs = args.set_backs * args.copies
     env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
                                 device=args.device, allow_standin_retarget=args.allow_standin_retarget), scene=scene)
-    states = capture_grasp_states(env, set_backs, GraspScript(), rounds=args.rounds, stages=stages)
+    states = capture_grasp_states(env, set_backs, approach_script(args.approach), rounds=args.rounds, stages=stages)
     kept = {}
     for hand, s in zip(hands, states):
         kept[hand] = len(s)

@@ -1,4 +1,4 @@
-"""Can each hand lift this object at all? A scripted top-down power grasp, lifted into the success band.
+"""Can each hand lift this object at all? A scripted power grasp (top-down or side), lifted into the success band.
 
 Runs ``crossdex.envs.scripted_grasp`` (IK waypoints for the arm, GRAB's first eigengrasp from open to closed through
 the hand's trained retarget network) in the training env, one env per set-back, and lifts the palm so that a held
@@ -10,19 +10,22 @@ noise to the script's actions, N envs per set-back: can a policy whose mean is t
 
     python tools/scripted_grasp.py --object 025_mug --hands shadow,allegro,svh,ability
     python tools/scripted_grasp.py --object 025_mug --set-backs 0.04,0.06 --copies 4 --action-noise 0.8
+    python tools/scripted_grasp.py --object 006_mustard_bottle --approach side --set-backs 0.03 --lift-extra 0.12
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 import torch
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.grasp_env import NUM_ARM
-from crossdex.envs.scripted_grasp import GraspScript, add_grasp_cli_args, grasp_cli_inputs, run_scripted_grasp
+from crossdex.envs.scripted_grasp import (GraspScript, add_grasp_cli_args, grasp_cli_inputs, run_scripted_grasp,
+                                          side_script)
 from crossdex.errors import run_command
 from crossdex.results import write_result
 
@@ -39,6 +42,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--noise-on", choices=("all", "arm", "hand"), default="all",
                    help="which actions get the noise: all, the 6 arm targets, or the hand's")
     p.add_argument("--seed", type=int, default=0, help="of the action noise")
+    p.add_argument("--lift-extra", type=float, default=0.0,
+                   help="lift the palm this much higher (m), for a grasp in which the object slides down")
     p.add_argument("--results-dir", type=Path, default=None, help="default docs/results")
     args = p.parse_args(argv)
     t0 = time.time()
@@ -53,9 +58,13 @@ def main(argv: list[str] | None = None) -> dict:
     com0 = float(env.groups[0].xipos[0, env.groups[0].obj_body, 2])
     goal = env.cfg.reward.goal_height  # H, the COM's height above its rest height on the table, plus the table top
     lift = GRASP_HEIGHT + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
-    plan = GraspScript().plan[:-1] + ((1, 2, "closed", args.hold_steps),)
-    script = GraspScript(above_com=(0.13, GRASP_HEIGHT, lift), plan=plan)
-    print(f"{env}; object centre of mass at {com0:.3f} m, palm lifted to {lift:.3f} m over it")
+    if args.approach == "side":  # the palm closes at the centre of mass's height and rises by the same 0.3 m
+        base = side_script(lift=goal - env.scene.table_top + args.lift_extra)
+    else:
+        base = GraspScript(above_com=(0.13, GRASP_HEIGHT, lift + args.lift_extra))
+    script = replace(base, plan=base.plan[:-1] + ((*base.plan[-1][:3], args.hold_steps),))
+    print(f"{env}; object centre of mass at {com0:.3f} m, {args.approach} grasp, palm lifted to "
+          f"{script.above_com[2]:.3f} m over it")
     noise = torch.full((env.num_actions,), args.action_noise)
     noise[NUM_ARM:] *= args.noise_on != "arm"
     noise[:NUM_ARM] *= args.noise_on != "hand"
@@ -72,7 +81,8 @@ def main(argv: list[str] | None = None) -> dict:
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
               "below_top": script.below_top,
               "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
-              "copies": args.copies, "action_noise": args.action_noise, "noise_on": args.noise_on, "seed": args.seed,
+              "approach": args.approach, "lift_extra": args.lift_extra, "copies": args.copies,
+              "action_noise": args.action_noise, "noise_on": args.noise_on, "seed": args.seed,
               "scene_overrides": scene_overrides}
     path = write_result("scripted_grasp", args.object, metrics, config, device=args.device,
                         wall_s=time.time() - t0, out_dir=args.results_dir)

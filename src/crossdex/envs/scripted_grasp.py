@@ -1,11 +1,14 @@
-"""A scripted top-down power grasp through the env's own action path: can a hand lift an object at all?
+"""A scripted power grasp through the env's own action path: can a hand lift an object at all?
 
-The arm follows inverse-kinematics waypoints (palm facing down over the object's centre of mass: approach, grasp
-height, lift height, all raised alike for a tall object so that the palm does not close inside it; the palm set back
-along the finger axis so the object sits under the fingers' base); the hand goes from GRAB's first eigengrasp at its
-minimum (open) to its maximum (power grasp) through the hand's retarget network. Each env of a hand tries one
-set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any object, to check that a task is
-physically possible for a hand before training on it).
+Two approaches. ``top`` (the default): the arm follows inverse-kinematics waypoints with the palm facing down over
+the object's centre of mass (approach, grasp height, lift height, all raised alike for a tall object so that the
+palm does not close inside it; the palm set back along the finger axis so the object sits under the fingers' base).
+``side`` (tall objects, which a top-down close tips over): the palm faces the object from the arm's side with the
+fingers horizontal, at the height of its centre of mass, reached along straight Cartesian paths (dense IK points)
+over the object and down behind it, since a joint-space move from the rest pose sweeps the hand through it. The hand
+goes from GRAB's first eigengrasp at its minimum (open) to its maximum (power grasp) through the hand's retarget
+network. Each env of a hand tries one set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any
+object, to check that a task is physically possible for a hand before training on it).
 """
 
 from __future__ import annotations
@@ -29,18 +32,52 @@ from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.scene.ik import reach
 
 
+APPROACHES = ("top", "side")
+
+
 @dataclass(frozen=True)
 class GraspScript:
-    """Palm heights over the object's centre of mass (raised alike for a tall object, ``below_top``) and the phases
-    between them."""
+    """Palm heights (raised alike for a tall object, ``below_top``), the phases between the waypoints they make, and
+    the phase each capture stage ends (``crossdex.envs.start_states``)."""
 
-    above_com: tuple[float, float, float] = (0.13, 0.05, 0.2)  # approach, grasp, lift (m)
-    # how far the palm may sit below the object's top at grasp height (m); all three heights rise by what a taller
-    # object needs (a mustard bottle's palm would otherwise close 6 cm inside it; the mug's sits 4 mm below its rim)
+    # top: approach, grasp and lift heights over the centre of mass; side: the approach over the object's top, the
+    # grasp and the lift over the centre of mass (m)
+    above_com: tuple[float, float, float] = (0.13, 0.05, 0.2)
+    # how far the palm may sit below the object's top at grasp height (m, top); all three heights rise by what a
+    # taller object needs (a mustard bottle's palm would otherwise close 6 cm inside it; the mug's sits 4 mm below
+    # its rim)
     below_top: float = 0.005
-    # (from waypoint, to waypoint, hand "open"/"closed", control steps); the arm moves over the first half, then holds
+    # (from waypoint, to waypoint, hand "open"/"closed", control steps); the arm moves over the first half, then
+    # holds; waypoint -1 is the rest pose (the arm's targets then follow the path from it rather than jump)
     plan: tuple[tuple[int, int, str, int], ...] = ((0, 0, "open", 120), (0, 1, "open", 60), (1, 1, "closed", 60),
                                                    (1, 2, "closed", 120))
+    approach: str = "top"
+    # the plan phase at whose end (reach: a quarter into it) each capture stage is taken: reach, approach, pregrasp,
+    # grasp (start_states.STAGE_NAMES)
+    stage_phases: tuple[int, int, int, int] = (0, 0, 1, 2)
+    # side: the palm's distance behind the object's face towards the arm at grasp (m), the way it comes in from
+    # behind that (m), which horizontal way the fingers point (+1: left of the approach, -1: right) and the IK points
+    # per straight segment of the path
+    standoff: float = 0.02
+    clearance: float = 0.08
+    finger_side: int = -1
+    path_points: int = 12
+
+    def __post_init__(self) -> None:
+        if self.approach not in APPROACHES:
+            raise ValueError(f"grasp approach {self.approach!r}: choose from {', '.join(APPROACHES)}")
+
+
+def approach_script(approach: str) -> GraspScript:
+    """The default script of an approach (``--approach``)."""
+    return side_script() if approach == "side" else GraspScript()
+
+
+def side_script(lift: float = 0.42, **kw: Any) -> GraspScript:
+    """The side approach: from the rest pose over the object (15 cm over its top) along a Cartesian path, down
+    behind it, in to grasp height (its centre of mass), close, lift the palm by ``lift``."""
+    plan = ((-1, 0, "open", 300), (0, 1, "open", 60), (1, 2, "open", 60), (2, 2, "closed", 60), (2, 3, "closed", 200))
+    return GraspScript(above_com=(0.15, 0.0, lift), plan=plan, approach="side", stage_phases=(0, 1, 2, 3), **kw)
 
 
 def set_back_list(text: str) -> tuple[float, ...]:
@@ -63,6 +100,9 @@ def add_grasp_cli_args(p: argparse.ArgumentParser, copies: int) -> None:
     p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
     p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
+    p.add_argument("--approach", choices=APPROACHES, default="top",
+                   help="top: palm down over the object; side: palm towards it from the arm's side, fingers "
+                        "horizontal (tall objects)")
 
 
 def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
@@ -82,8 +122,14 @@ def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
     return hands, scene_overrides, scene
 
 
-def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> list[torch.Tensor]:
-    """Arm joint positions of hand group ``group`` for each height of ``script.above_com``."""
+ArmPath = list[list[torch.Tensor]]  # per waypoint, the arm joint positions that lead to it (the last one: it)
+
+
+def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> ArmPath:
+    """Arm joint positions of hand group ``group`` for each waypoint of ``script``: top-down, one per height of
+    ``script.above_com``; side, a dense path to each (:func:`side_waypoints`)."""
+    if script.approach == "side":
+        return side_waypoints(env, group, set_back, script)
     g = env.groups[group]
     m, d = g.mjm, mujoco.MjData(g.mjm)
     mujoco.mj_forward(m, d)
@@ -95,8 +141,48 @@ def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScrip
         reach(m, d, g.info.palm_site, target, axis=normal, axis_target=down)
         finger_axis = d.site_xmat[g.palm_site].reshape(3, 3) @ np.asarray(g.hand.retarget.finger_axis)
         reach(m, d, g.info.palm_site, target - set_back * finger_axis, axis=normal, axis_target=down)
-        out.append(torch.tensor(d.qpos[g.arm_qadr.numpy()], dtype=torch.float32))
+        out.append([torch.tensor(d.qpos[g.arm_qadr.numpy()], dtype=torch.float32)])
     return out
+
+
+def side_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> ArmPath:
+    """The side approach's path: palm normal horizontal from the arm's base towards the object, finger axis
+    horizontal across it; waypoints over the object behind its face (``above_com[0]`` over its top), behind it at
+    grasp height, at grasp (``standoff`` behind the face, ``set_back`` back along the fingers), lifted; each reached
+    from the one before (the first from the rest pose) through ``path_points`` IK solutions along the straight line,
+    the palm's orientation turned gradually."""
+    g = env.groups[group]
+    m, d = g.mjm, mujoco.MjData(g.mjm)
+    d.qpos[g.arm_qadr.numpy()] = env.cfg.arm_rest_pose
+    mujoco.mj_forward(m, d)
+    com = d.xipos[g.obj_body].copy()
+    towards = com - np.asarray(env.scene.arm_base_pos)
+    towards = np.array([towards[0], towards[1], 0.0]) / np.linalg.norm(towards[:2])
+    across = script.finger_side * np.cross([0.0, 0.0, 1.0], towards)
+    behind = object_extent(m, d, g.obj_body, -towards) + com @ towards  # centre of mass to the face, along -towards
+    grasp = com - (behind + script.standoff) * towards - set_back * across + [0.0, 0.0, script.above_com[1]]
+    back = grasp - script.clearance * towards
+    over = np.array([back[0], back[1], object_top(m, d, g.obj_body) + script.above_com[0]])
+    keys = [over, back, grasp, grasp + [0.0, 0.0, script.above_com[2]]]
+    normal, finger = np.asarray(g.hand.retarget.palm_normal), np.asarray(g.hand.retarget.finger_axis)
+    rot = d.site_xmat[g.palm_site].reshape(3, 3)
+    pose = (d.site_xpos[g.palm_site].copy(), rot @ normal, rot @ finger)
+    out = []
+    for key in keys:
+        path = []
+        for t in np.linspace(0.0, 1.0, script.path_points + 1)[1:]:
+            reach(m, d, g.info.palm_site, (1 - t) * pose[0] + t * key, axis=normal,
+                  axis_target=_towards(pose[1], towards, t), also=[(finger, _towards(pose[2], across, t))], iters=150)
+            path.append(torch.tensor(d.qpos[g.arm_qadr.numpy()], dtype=torch.float32))
+        out.append(path)
+        pose = (key, towards, across)
+    return out
+
+
+def _towards(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
+    """The unit direction a fraction ``t`` of the way from ``a`` to ``b`` (normalised linear interpolation)."""
+    v = (1 - t) * np.asarray(a) + t * np.asarray(b)
+    return v / np.linalg.norm(v)
 
 
 def height_reference(m: mujoco.MjModel, d: mujoco.MjData, body: int, script: GraspScript) -> np.ndarray:
@@ -109,17 +195,24 @@ def height_reference(m: mujoco.MjModel, d: mujoco.MjData, body: int, script: Gra
 
 def object_top(m: mujoco.MjModel, d: mujoco.MjData, body: int) -> float:
     """Height of the highest point of ``body``'s collision geoms (mesh vertices; a primitive's bounding box)."""
-    top = -np.inf
+    return object_extent(m, d, body, np.array([0.0, 0.0, 1.0]))
+
+
+def object_extent(m: mujoco.MjModel, d: mujoco.MjData, body: int, direction: np.ndarray) -> float:
+    """The largest ``direction @ x`` over the points ``x`` of ``body``'s collision geoms (world frame; mesh vertices,
+    a primitive's bounding box): how far the body reaches along a unit direction."""
+    far = -np.inf
     for geom in np.flatnonzero((m.geom_bodyid == body) & ((m.geom_contype | m.geom_conaffinity) != 0)):
-        rot = d.geom_xmat[geom].reshape(3, 3)
+        local = d.geom_xmat[geom].reshape(3, 3).T @ direction  # the direction in the geom's frame
         if m.geom_type[geom] == mujoco.mjtGeom.mjGEOM_MESH:
             mesh = m.geom_dataid[geom]
             verts = m.mesh_vert[m.mesh_vertadr[mesh]: m.mesh_vertadr[mesh] + m.mesh_vertnum[mesh]]
-            top = max(top, float((verts @ rot[2]).max() + d.geom_xpos[geom, 2]))
+            reach_local = float((verts @ local).max())
         else:
             centre, half = m.geom_aabb[geom, :3], m.geom_aabb[geom, 3:]
-            top = max(top, float(d.geom_xpos[geom, 2] + rot[2] @ centre + np.abs(rot[2]) @ half))
-    return top
+            reach_local = float(local @ centre + np.abs(local) @ half)
+        far = max(far, float(direction @ d.geom_xpos[geom]) + reach_local)
+    return far
 
 
 def power_grasp_actions(env: GraspEnv) -> dict[str, torch.Tensor]:
@@ -141,23 +234,39 @@ def object_com_height(env: GraspEnv) -> torch.Tensor:
 def scripted_actions(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript()
                      ) -> Iterator[torch.Tensor]:
     """The actions of ``script``, one control step at a time, env ``j`` of every hand using ``set_backs[j]`` (the env
-    needs ``len(set_backs)`` envs per hand)."""
+    needs ``len(set_backs)`` envs per hand). In a phase from waypoint ``src`` to ``dst`` the arm targets move along
+    the path to each waypoint in turn over the first half of its steps (from ``src``: linearly; from the rest pose,
+    ``src = -1``: along the first waypoint's path), then hold."""
     per_hand = env.num_envs // len(env.groups)
     if per_hand != len(set_backs):
         raise ValueError(f"{per_hand} envs per hand for {len(set_backs)} set-backs: give one env per set-back")
     hand_action = power_grasp_actions(env)
-    waypoints = [[arm_waypoints(env, i, s, script) for s in set_backs] for i in range(len(env.groups))]
+    rest = torch.tensor(env.cfg.arm_rest_pose, dtype=torch.float32)
+    paths = []
+    for i in range(len(env.groups)):
+        by_set_back = {s: arm_waypoints(env, i, s, script) for s in set(set_backs)}
+        paths.append([by_set_back[s] for s in set_backs])
     for src, dst, hand, steps in script.plan:
+        legs = [[torch.stack([rest if src < 0 else p[src][-1]] + [q for w in p[src + 1: dst + 1] for q in w])
+                 for p in group] for group in paths]
         for t in range(steps):
             a = min(1.0, 2.0 * (t + 1) / steps)
             actions = torch.zeros(env.num_envs, env.num_actions)
             for i, g in enumerate(env.groups):
-                for j, w in enumerate(waypoints[i]):
-                    q = (1 - a) * w[src] + a * w[dst]
-                    actions[env.slices[i].start + j, :6] = unscale_from_limits(q, g.arm_lo, g.arm_hi)
+                for j, leg in enumerate(legs[i]):
+                    actions[env.slices[i].start + j, :6] = unscale_from_limits(along(leg, a), g.arm_lo, g.arm_hi)
                 actions[env.slices[i], 6:] = hand_action[hand]
             actions[:, :6] = env.arm_actions_for(actions[:, :6].to(env.device)).cpu()
             yield actions
+
+
+def along(points: torch.Tensor, a: float) -> torch.Tensor:
+    """The point a fraction ``a`` of the way along the polyline ``points`` (``(n, d)``, equal shares per segment)."""
+    if len(points) == 1:
+        return points[0]
+    x = a * (len(points) - 1)
+    k = min(int(x), len(points) - 2)
+    return points[k] + (x - k) * (points[k + 1] - points[k])
 
 
 def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript(),

@@ -133,29 +133,30 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
 
 @dataclass(frozen=True)
 class Stage:
-    """Where in :class:`~crossdex.envs.scripted_grasp.GraspScript`'s plan a start state is taken, and what must hold
-    there besides the object resting on the table."""
+    """Where in :class:`~crossdex.envs.scripted_grasp.GraspScript`'s plan a start state is taken (the plan phase is
+    the script's, ``GraspScript.stage_phases``), and what must hold there besides the object resting on the table."""
 
-    phase: int  # index into ``GraspScript.plan``
+    index: int  # into GraspScript.stage_phases, in STAGE_NAMES order
     fraction: float  # of that phase's steps, at whose end the state is taken (1.0: the phase's last step)
     palm_near: bool  # the palm within the reward's "near" distance
     tips_near: bool  # the mean fingertip distance within the reward's "near" distance
 
     def step(self, script: "GraspScript") -> int:
         """The control step (from the reset, 1-based) at which ``script`` reaches this stage."""
-        before = sum(steps for *_, steps in script.plan[:self.phase])
-        return before + max(1, round(self.fraction * script.plan[self.phase][3]))
+        phase = script.stage_phases[self.index]
+        before = sum(steps for *_, steps in script.plan[:phase])
+        return before + max(1, round(self.fraction * script.plan[phase][3]))
 
 
 #: capture stages, from the rest pose towards the grasp: "reach" (the arm a quarter into its approach, the palm about
-#: halfway between the rest pose and the object), "approach" (open hand 13 cm over the object's centre of mass),
-#: "pregrasp" (open hand at grasp height) and "grasp" (hand closed around the object). Reach and approach states
-#: make a reverse curriculum that covers the way from the rest pose to the grasp.
+#: halfway between the rest pose and the object), "approach" (open hand 13 cm over the object's centre of mass; side
+#: approach: behind it at grasp height), "pregrasp" (open hand at grasp height) and "grasp" (hand closed around the
+#: object). Reach and approach states make a reverse curriculum that covers the way from the rest pose to the grasp.
 STAGES: dict[str, Stage] = {
     "reach": Stage(0, 0.25, palm_near=False, tips_near=False),
-    "approach": Stage(0, 1.0, palm_near=False, tips_near=False),
-    "pregrasp": Stage(1, 1.0, palm_near=True, tips_near=False),
-    "grasp": Stage(2, 1.0, palm_near=True, tips_near=True),
+    "approach": Stage(1, 1.0, palm_near=False, tips_near=False),
+    "pregrasp": Stage(2, 1.0, palm_near=True, tips_near=False),
+    "grasp": Stage(3, 1.0, palm_near=True, tips_near=True),
 }
 #: the stage names in order: a bank's ``stage`` labels index this tuple
 STAGE_NAMES: tuple[str, ...] = tuple(STAGES)

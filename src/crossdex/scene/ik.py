@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -9,10 +11,11 @@ from crossdex.scene.builder import ARM_JOINTS
 
 
 def reach(m: mujoco.MjModel, d: mujoco.MjData, site: str, target: np.ndarray, *, axis: np.ndarray | None = None,
-          axis_target: np.ndarray | None = None, iters: int = 300, damping: float = 1e-2,
-          rest_weight: float = 1e-3) -> float:
+          axis_target: np.ndarray | None = None, also: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+          iters: int = 300, damping: float = 1e-2, rest_weight: float = 1e-3) -> float:
     """Move the arm joints in ``d.qpos`` so ``site`` reaches ``target`` and, if given, the site-frame direction
-    ``axis`` points along world ``axis_target``. Returns the position residual (m)."""
+    ``axis`` points along world ``axis_target`` (and each site-frame direction of the pairs in ``also`` along its
+    world direction: two pairs fix the site's orientation). Returns the position residual (m)."""
     qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
     dadr = np.array([m.jnt_dofadr[m.joint(j).id] for j in ARM_JOINTS])
     lo, hi = np.array([m.joint(j).range for j in ARM_JOINTS]).T
@@ -23,9 +26,9 @@ def reach(m: mujoco.MjModel, d: mujoco.MjData, site: str, target: np.ndarray, *,
         mujoco.mj_comPos(m, d)
         mujoco.mj_jacSite(m, d, jacp, jacr, sid)
         errs, jacs = [np.asarray(target) - d.site_xpos[sid]], [jacp[:, dadr]]
-        if axis is not None:
-            current = d.site_xmat[sid].reshape(3, 3) @ np.asarray(axis)
-            errs.append(0.3 * np.cross(current, np.asarray(axis_target)))
+        for a, a_target in ([(axis, axis_target)] if axis is not None else []) + list(also):
+            current = d.site_xmat[sid].reshape(3, 3) @ np.asarray(a)
+            errs.append(0.3 * np.cross(current, np.asarray(a_target)))
             jacs.append(0.3 * jacr[:, dadr])
         err, J = np.concatenate(errs), np.concatenate(jacs)
         dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(len(err)), err) - rest_weight * d.qpos[qadr]
