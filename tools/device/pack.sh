@@ -49,6 +49,9 @@ echo ".devassets: $(du -sh .devassets | cut -f1) ($(ls .devassets/cache/retarget
 [ -d .devnets ] && echo ".devnets: $(du -sh .devnets/n* | tr '\t\n' ' ')(the k ablation's nets)"
 
 ls .devwheels/p*/part.* > /dev/null || { echo "no .devwheels/p*: run bash ../shared/device/stage-wheels.sh" >&2; exit 1; }
+if [ -e .devwheels/x1/part.00 ] && [ -z "$(find .devwheels/p* -newer .devwheels/x1/part.00)" ]; then
+  echo ".devwheels/x*: up to date with .devwheels/p* ($(du -shc .devwheels/x* | tail -1 | cut -f1))"; exit 0
+fi
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 mkdir "$work/whl" "$work/site"
 cat .devwheels/p*/part.* | tar -x -C "$work/whl"
