@@ -11,8 +11,8 @@ import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import GraspScript, side_script
-from crossdex.envs.start_states import (STAGE_NAMES, STAGES, capture_grasp_states, parse_stages, save_start_states,
-                                        start_states_path)
+from crossdex.envs.start_states import (STAGE_NAMES, STAGES, capture_grasp_states, capture_steps, parse_stages,
+                                        save_start_states, start_states_path)
 from crossdex.errors import AssetError, ConfigError
 
 HANDS = ["shadow", "allegro"]
@@ -73,6 +73,13 @@ def test_stages_are_taken_in_the_order_of_the_script():
     # the side approach: a quarter into the 300 steps from the rest pose, then the ends of its next three phases
     steps = {name: stage.step(side_script()) for name, stage in STAGES.items()}
     assert steps == {"reach": 75, "approach": 360, "pregrasp": 420, "grasp": 480}
+    assert capture_steps(side_script(), ("reach", "pregrasp")) == 420
+
+
+def test_capture_refuses_a_script_longer_than_the_episodes():
+    env = box_env(len(SET_BACKS) * len(HANDS))  # 300-step episodes: the side script's grasp comes at step 480
+    with pytest.raises(ValueError, match="stage 'grasp' at control step 480, after the env's episode_length 300"):
+        capture_grasp_states(env, SET_BACKS, side_script(), stages=("reach", "grasp"))
 
 
 def test_reach_and_approach_states_lie_between_the_rest_pose_and_the_object(tmp_path, monkeypatch):

@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import add_grasp_cli_args, approach_script, grasp_cli_inputs
-from crossdex.envs.start_states import capture_grasp_states, parse_stages, save_start_states, start_states_path
+from crossdex.envs.start_states import (capture_grasp_states, capture_steps, parse_stages, save_start_states,
+                                        start_states_path)
 from crossdex.errors import run_command
 
 
@@ -40,9 +42,12 @@ def main(argv: list[str] | None = None) -> dict[str, int]:
     except ValueError as exc:
         p.error(str(exc))
     set_backs = args.set_backs * args.copies
-    env = GraspEnv(load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object],
-                                device=args.device, allow_standin_retarget=args.allow_standin_retarget), scene=scene)
-    states = capture_grasp_states(env, set_backs, approach_script(args.approach), rounds=args.rounds, stages=stages)
+    script = approach_script(args.approach)
+    cfg = load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object], device=args.device,
+                       allow_standin_retarget=args.allow_standin_retarget)
+    # the side script's stages come after the training episodes' 300 steps: a capture episode lasts long enough
+    env = GraspEnv(replace(cfg, episode_length=max(cfg.episode_length, capture_steps(script, stages))), scene=scene)
+    states = capture_grasp_states(env, set_backs, script, rounds=args.rounds, stages=stages)
     kept = {}
     for hand, s in zip(hands, states):
         kept[hand] = len(s)

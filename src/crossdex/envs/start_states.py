@@ -192,6 +192,11 @@ def start_stages_option(text: str | None, from_start_states: bool) -> tuple[str,
         raise ValueError(f"--start-stages: {exc}") from None
 
 
+def capture_steps(script: "GraspScript", stages: tuple[str, ...]) -> int:
+    """The control steps ``script`` takes to reach the last of ``stages``: the episode length a capture needs."""
+    return max(STAGES[name].step(script) for name in check_stages(stages))
+
+
 def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
                          rounds: int = 1, stages: tuple[str, ...] = ("grasp",)) -> list[StartStates]:
     """Per hand of ``env``, states of ``script`` at each of ``stages`` (:data:`STAGES`; default: the closed hand at
@@ -204,6 +209,10 @@ def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: 
     ends: dict[int, list[str]] = {}
     for name in check_stages(stages):
         ends.setdefault(STAGES[name].step(script), []).append(name)
+    if max(ends) > env.max_episode_length:  # every episode would time out first, and none of its states be kept
+        raise ValueError(f"the script reaches stage {ends[max(ends)][0]!r} at control step {max(ends)}, after the "
+                         f"env's episode_length {env.max_episode_length}: give the env episodes of at least "
+                         f"{max(ends)} steps")
     rest = env.scene.table_top
     kept: list[list[dict[str, torch.Tensor]]] = [[] for _ in env.groups]
     for _ in range(rounds):
