@@ -67,6 +67,11 @@ def test_warp_worlds_simulate_their_own_object(scene):
     sim.write_model_fields(scene.world_fields(w2v))
     dataid = sim.view(sim.model.geom_dataid).numpy()
     np.testing.assert_array_equal(dataid, scene.tables["geom_dataid"][w2v])
+    for w in range(NWORLD):  # the C MuJoCo model of one world is that world's variant (contact reports use it)
+        one, variant = sim.world_model(w), scene.variant_model(int(w2v[w]))
+        scene.fill_spare_slots(one)
+        for field in (*VARIANT_FIELDS, "geom_contype", "geom_conaffinity"):
+            np.testing.assert_allclose(getattr(one, field), getattr(variant, field), rtol=1e-6, err_msg=field)
 
     # Push every object sideways at 0.3 m/s: the ball rolls on, the mug slides and stops.
     # Each world must behave as C MuJoCo does on that world's variant.

@@ -93,12 +93,16 @@ class VariantScene:
         m = copy.copy(self.mjm)
         for name, table in self.tables.items():
             getattr(m, name)[...] = table[v]
-        # C MuJoCo has no absent mesh slots: spare slots repeat piece 0 without colliding or showing.
+        self.fill_spare_slots(m)
+        return m
+
+    def fill_spare_slots(self, m: mujoco.MjModel) -> None:
+        """Make a model holding one variant's fields valid for C MuJoCo, in place: it has no absent mesh slots, so
+        the spare slots (``geom_dataid`` -1) repeat piece 0 without colliding or showing."""
         spare = [g for g in self.collision_slots if m.geom_dataid[g] < 0]
         m.geom_dataid[spare] = m.geom_dataid[self.collision_slots[0]]
         m.geom_contype[spare] = m.geom_conaffinity[spare] = 0
         m.geom_rgba[spare, 3] = 0.0
-        return m
 
 
 def check_scales(scales: Sequence[float]) -> tuple[float, ...]:

@@ -11,6 +11,7 @@ let the env count such worlds and report how full the buffers got.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
@@ -48,6 +49,8 @@ class WarpSim:
                  device: str = "cpu", batch_sizes: dict[str, int] | None = None, own_stream: bool = False,
                  defer_setup: bool = False):
         self.mjm, self.nworld, self.substeps = mjm, nworld, substeps
+        # the model fields with one row per world (the rest are shared by all worlds)
+        self.world_fields = tuple(name for name, size in (batch_sizes or {}).items() if size == nworld)
         self.wp_device = wp.get_device(device)
         self.torch_device = torch.device("cpu" if self.wp_device.is_cpu else f"cuda:{self.wp_device.ordinal}")
         with wp.ScopedDevice(self.wp_device):
@@ -152,6 +155,16 @@ class WarpSim:
                 raise ValueError(f"model field {name!r} has {view.shape[0]} rows, not one per world "
                                  f"({self.nworld}); pass it in batch_sizes")
             view.copy_(torch.as_tensor(values).reshape(view.shape).to(view.dtype))
+
+    def world_model(self, world: int) -> mujoco.MjModel:
+        """A copy of the MuJoCo model with world ``world``'s values of every per-world field (mount offsets,
+        friction, masses, object variants): what C MuJoCo needs to recompute that world (the inverse of
+        :meth:`write_model_fields`' reshape)."""
+        m = copy.copy(self.mjm)
+        for name in self.world_fields:
+            field = getattr(m, name)
+            field[...] = self.view(getattr(self.model, name))[world].cpu().numpy().reshape(field.shape)
+        return m
 
     def _substeps(self) -> None:
         for _ in range(self.substeps):
