@@ -8,6 +8,7 @@ HAND    ?= all
 OBJ     ?= 025_mug
 OBJS    ?= all
 APPROACH ?= top
+POSE    ?= power
 JOBS    ?= 2
 HANDS   ?= shadow,allegro,svh,ability
 ENVS    ?= 8192
@@ -35,11 +36,13 @@ test-fast: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python tools/demo.py --hand allegro --object $(OBJ)
 
-grasp-check: $(STAMP)   # can each hand lift OBJ with a scripted power grasp? (before training on it)
-	$(BIN)/python tools/scripted_grasp.py --object $(OBJ) --hands $(HAND) --device $(DEVICE) --approach $(APPROACH)
+grasp-check: $(STAMP)   # can each hand lift OBJ with a scripted grasp? (before training on it; POSE=pinch, SCENE="cone=elliptic")
+	$(BIN)/python tools/scripted_grasp.py --object $(OBJ) --hands $(HAND) --device $(DEVICE) --approach $(APPROACH) \
+		--hand-pose $(POSE) $(if $(SCENE),--scene $(SCENE),)
 
 start-states: $(STAMP)   # capture grasps of OBJ for the start-state curriculum (--env start_state_fraction=...)
-	$(BIN)/python tools/capture_start_states.py --object $(OBJ) --hands $(HAND) --device $(DEVICE) --approach $(APPROACH)
+	$(BIN)/python tools/capture_start_states.py --object $(OBJ) --hands $(HAND) --device $(DEVICE) --approach $(APPROACH) \
+		--hand-pose $(POSE) $(if $(SCENE),--scene $(SCENE),)
 
 fall-report: $(STAMP)   # where and how a checkpoint's objects fall off the table
 	@test -n "$(CKPT)" || (echo "make fall-report needs CKPT=path/to/model_<iter>.pt" && exit 2)

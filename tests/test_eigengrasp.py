@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from crossdex.errors import ConfigError
+from crossdex.errors import ConfigError, UnknownNameError
 from crossdex.human import (
     GRAB_KS,
     Eigengrasp,
@@ -19,6 +19,7 @@ from crossdex.human import (
     load_grab_eigengrasp,
     load_grab_hand_poses,
 )
+from crossdex.human.pinch import pinch_coordinates, tip_distance
 from crossdex.human.skeleton import FINGERS, MANO_KEYPOINT_NAMES
 
 ID = {n: i for i, n in enumerate(MANO_KEYPOINT_NAMES)}
@@ -166,3 +167,19 @@ def test_grab_loader_refuses_code_in_npz(tmp_path):
     with pytest.raises(UnsafePickleError, match="system"):
         load_grab_hand_poses(tmp_path)
     assert not (tmp_path / "pwned").exists()
+
+
+def test_a_pinch_in_grabs_nine_eigengrasps_brings_thumb_and_index_tips_together():
+    basis = load_grab_eigengrasp(9)
+    w = pinch_coordinates(basis)
+    assert w.shape == (9,) and (w >= basis.min_values).all() and (w <= basis.max_values).all()
+    mean_gap, pinch_gap = float(tip_distance(basis, torch.zeros(9))), float(tip_distance(basis, w))
+    assert mean_gap > 0.03 and pinch_gap < 0.012, (mean_gap, pinch_gap)  # 42 mm apart in the mean pose, 8 mm pinched
+    assert torch.equal(pinch_coordinates(basis), w)  # deterministic for a seed
+    # all 45 components reach what nine do, and more (the full pose space closes the gap)
+    assert float(tip_distance(load_grab_eigengrasp(45), pinch_coordinates(load_grab_eigengrasp(45)))) < pinch_gap
+
+
+def test_a_pinch_of_an_unknown_finger_is_refused_with_the_valid_names():
+    with pytest.raises(UnknownNameError, match="unknown finger 'pinky'; valid: index, little, middle, ring, thumb"):
+        pinch_coordinates(load_grab_eigengrasp(9), fingers=("thumb", "pinky"))

@@ -17,8 +17,10 @@ import torch
 from conftest import compiled_scene
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import (GraspScript, along, height_reference, object_extent, object_top,
-                                          run_scripted_grasp, side_script, side_waypoints)
+from crossdex.envs.contact_report import object_contacts
+from crossdex.envs.scripted_grasp import (GraspScript, along, arm_waypoints, grasp_hand_actions, height_reference,
+                                          object_extent, object_top, run_scripted_grasp, side_script,
+                                          side_waypoints)
 from crossdex.scene.config import load_scene_cfg
 from crossdex.scene.objects import BOX_HALF_SIZE
 
@@ -30,12 +32,33 @@ def test_scripted_power_grasp_lifts_a_box_with_at_least_two_hands():
     env = GraspEnv(load_env_cfg(num_envs=len(SET_BACKS) * len(HANDS), hands=HANDS, objects=["box"], device="cpu",
                                 allow_standin_retarget=True, reset_arm_noise=0.0, reset_object_xy_noise=0.0,
                                 mount_noise_std=0.0, episode_length=600))
-    result = run_scripted_grasp(env, SET_BACKS, GraspScript())
+    last = sum(p[-1] for p in GraspScript().plan) - 1
+    result = run_scripted_grasp(env, SET_BACKS, GraspScript(), contacts_at=(last,))
     assert all(e == -1 for r in result.values() for e in r["ended_at_step"]), f"an episode ended: {result}"
     heights = {h: r["final_com_z"] for h, r in result.items()}
     print(f"box centre heights after the scripted grasp (m, per set-back): {heights}")  # shown with pytest -s
     lifted = [h for h, zs in heights.items() if max(zs) > env.scene.table_top + BOX_HALF_SIZE + 0.1]
     assert len(lifted) >= 2, f"box centre heights after the scripted grasp: {heights}"
+    # what holds a lifted box: hand bodies only, and their net force carries its weight
+    for h in lifted:
+        for z, c in zip(heights[h], result[h]["contacts"][str(last)]):
+            if z > env.scene.table_top + BOX_HALF_SIZE + 0.1:
+                assert "world" not in c["bodies"] and c["hand_bodies_touching"] >= 2, c
+                assert c["net_force_n"][2] == pytest.approx(c["weight_n"], rel=0.15), c
+                assert c["friction_available_n"] >= c["weight_n"], c
+
+
+def test_a_box_at_rest_is_held_by_the_table_alone():
+    env = GraspEnv(load_env_cfg(num_envs=2, hands=["allegro"], objects=["box"], device="cpu",
+                                allow_standin_retarget=True))
+    for _ in range(30):
+        env.step(torch.zeros(env.num_envs, env.num_actions))
+    c = object_contacts(env.groups[0], 1)
+    assert list(c["bodies"]) == ["world"] and c["hand_bodies_touching"] == 0 and c["friction_available_n"] == 0
+    assert c["net_force_n"] == pytest.approx([0.0, 0.0, c["weight_n"]], abs=1e-3 * c["weight_n"])
+    assert c["weight_n"] == pytest.approx(float(env.groups[0].mjm.body_mass[env.groups[0].obj_body]) * 9.81)
+    assert c["speed"] < 1e-3 and len(c["drive_force_use"]) == env.groups[0].hand.num_actuated
+    assert c["drives_saturated"] == 0
 
 
 def test_grasp_heights_rise_only_for_an_object_taller_than_the_grasp_height():
@@ -93,3 +116,42 @@ def test_side_approach_faces_the_object_from_the_arm_and_moves_in_small_steps():
     assert palm == pytest.approx(expected, abs=0.01)
     steps = [float((b - a).abs().max()) for leg in path[:3] for a, b in zip(leg[:-1], leg[1:])]
     assert max(steps) < 0.5, max(steps)  # a dense way in: no joint moves more than 0.5 rad between two points
+
+
+def test_a_pinch_closes_with_the_point_between_thumb_and_index_tips_at_the_object():
+    env = GraspEnv(load_env_cfg(num_envs=1, hands=["allegro"], objects=["box"], device="cpu",
+                                allow_standin_retarget=True))
+    g = env.groups[0]
+    script = GraspScript(above_com=(0.13, 0.01, 0.2), hand_pose="pinch")
+    grasp = arm_waypoints(env, 0, 0.0, script)[1][-1]  # arm joints at the closing waypoint
+    q = env.hand_joint_targets(0, g, grasp_hand_actions(env, "pinch")["closed"][None])[0]
+    m, d = g.mjm, mujoco.MjData(g.mjm)
+    d.qpos[g.arm_qadr.numpy()], d.qpos[g.hand_qadr.numpy()] = grasp.numpy(), q.numpy()
+    mujoco.mj_forward(m, d)
+    between = d.site_xpos[g.all_tip_sites[:2].numpy()].mean(axis=0)
+    assert between == pytest.approx(d.xipos[g.obj_body] + [0.0, 0.0, 0.01], abs=0.005)
+    palm_normal = d.site_xmat[g.palm_site].reshape(3, 3) @ np.asarray(g.hand.retarget.palm_normal)
+    assert palm_normal == pytest.approx([0.0, 0.0, -1.0], abs=0.02)  # from the top, the palm facing down
+    with pytest.raises(ValueError, match="a pinch grasp comes from the top"):
+        GraspScript(hand_pose="pinch", approach="side")
+
+
+
+def test_a_hands_own_grasp_set_back_moves_its_power_grasp_back_along_the_fingers():
+    from crossdex.hands import load_hand
+
+    assert load_hand("svh").grasp_set_back == 0.04 and load_hand("shadow").grasp_set_back == 0.0
+    env = GraspEnv(load_env_cfg(num_envs=1, hands=["svh"], objects=["box"], device="cpu",
+                                allow_standin_retarget=True))
+    g = env.groups[0]
+
+    def palm_at_grasp(set_back: float) -> np.ndarray:
+        d = mujoco.MjData(g.mjm)
+        d.qpos[g.arm_qadr.numpy()] = arm_waypoints(env, 0, set_back, GraspScript())[1][-1].numpy()
+        mujoco.mj_forward(g.mjm, d)
+        return d.site_xpos[g.palm_site].copy()
+
+    own = palm_at_grasp(0.0)
+    g.hand = replace(g.hand, grasp_set_back=0.0)
+    assert own == pytest.approx(palm_at_grasp(0.04), abs=1e-3)  # the hand's 4 cm, as if the env had asked for them
+    assert np.linalg.norm(own - palm_at_grasp(0.0)) == pytest.approx(0.04, abs=2e-3)

@@ -30,7 +30,7 @@ from crossdex.envs import GraspEnv
 from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.rewards import near_object
-from crossdex.envs.scripted_grasp import power_grasp_actions
+from crossdex.envs.scripted_grasp import grasp_hand_actions
 from crossdex.envs.start_states import start_stages_option
 from crossdex.errors import run_command
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
@@ -51,7 +51,7 @@ def palm_normals(env: GraspEnv) -> torch.Tensor:
 def closure_lines(env: GraspEnv) -> list[tuple[torch.Tensor, torch.Tensor]]:
     """Per hand group, the actuated joints of the open power grasp and the step from it to the closed one (first
     eigengrasp at its min / max, through the hand's retarget network); constant, so computed once per rollout."""
-    acts = {k: v.to(env.device)[None] for k, v in power_grasp_actions(env).items()}
+    acts = {k: v.to(env.device)[None] for k, v in grasp_hand_actions(env).items()}
     lines = []
     for i, g in enumerate(env.groups):
         q_open, q_closed = env.hand_targets(i, g, acts["open"])[0], env.hand_targets(i, g, acts["closed"])[0]
@@ -102,7 +102,7 @@ class ScriptedFinish:
 
     def __init__(self, env: GraspEnv, step: int):
         self.env, self.step = env, step
-        self.closed = power_grasp_actions(env)["closed"].to(env.device)
+        self.closed = grasp_hand_actions(env)["closed"].to(env.device)
         self.hold = self.lift = None
 
     def actions(self, t: int, policy_actions: torch.Tensor) -> torch.Tensor:

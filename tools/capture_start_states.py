@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> dict[str, int]:
     except ValueError as exc:
         p.error(str(exc))
     set_backs = args.set_backs * args.copies
-    script = approach_script(args.approach)
+    script = approach_script(args.approach, args.hand_pose)
     cfg = load_env_cfg(num_envs=len(set_backs) * len(hands), hands=hands, objects=[args.object], device=args.device,
                        allow_standin_retarget=args.allow_standin_retarget)
     # the side script's stages come after the training episodes' 300 steps: a capture episode lasts long enough

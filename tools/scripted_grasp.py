@@ -11,6 +11,7 @@ noise to the script's actions, N envs per set-back: can a policy whose mean is t
     python tools/scripted_grasp.py --object 025_mug --hands shadow,allegro,svh,ability
     python tools/scripted_grasp.py --object 025_mug --set-backs 0.04,0.06 --copies 4 --action-noise 0.8
     python tools/scripted_grasp.py --object 006_mustard_bottle --approach side --set-backs 0.03 --lift-extra 0.12
+    python tools/scripted_grasp.py --object 031_spoon --hand-pose pinch --set-backs 0.0,0.02 --grasp-height 0.005
 """
 
 from __future__ import annotations
@@ -29,7 +30,24 @@ from crossdex.envs.scripted_grasp import (GraspScript, add_grasp_cli_args, grasp
 from crossdex.errors import run_command
 from crossdex.results import write_result
 
-GRASP_HEIGHT = 0.05  # palm over the centre of mass when the hand closes (m)
+# over the centre of mass when the hand closes (m): the palm (power grasp), the point between the tips (pinch)
+GRASP_HEIGHTS = {"power": 0.05, "pinch": 0.0}
+
+
+def step_list(text: str) -> tuple[int, ...]:
+    """``--contacts-at``: comma-separated control steps."""
+    try:
+        return tuple(int(s) for s in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated control steps, e.g. 479,560") from None
+
+
+def contact_line(c: dict) -> str:
+    """One line of an :func:`object_contacts` report."""
+    return (f"COM {c['com_z']:.3f} m, {c['hand_bodies_touching']} hand bodies touching, normal "
+            f"{c['hand_normal_n']:.2f} N, tangential {c['hand_tangential_n']:.2f} N, friction available "
+            f"{c['friction_available_n']:.2f} N, weight {c['weight_n']:.2f} N, drives saturated "
+            f"{c['drives_saturated']}/{len(c['drive_force_use'])}")
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -44,6 +62,12 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--seed", type=int, default=0, help="of the action noise")
     p.add_argument("--lift-extra", type=float, default=0.0,
                    help="lift the palm this much higher (m), for a grasp in which the object slides down")
+    p.add_argument("--grasp-height", type=float, default=None,
+                   help="top: the palm's (power) or the pinch point's (pinch) height over the centre of mass when "
+                        "the hand closes (m; default 0.05 / 0.0)")
+    p.add_argument("--contacts-at", type=step_list, default=(),
+                   help="control steps after which to record what holds the object (contacts, forces, drive use), "
+                        "comma-separated, e.g. 479,560")
     p.add_argument("--results-dir", type=Path, default=None, help="default docs/results")
     args = p.parse_args(argv)
     t0 = time.time()
@@ -57,33 +81,39 @@ def main(argv: list[str] | None = None) -> dict:
                                 allow_standin_retarget=args.allow_standin_retarget), scene=scene)
     com0 = float(env.groups[0].xipos[0, env.groups[0].obj_body, 2])
     goal = env.cfg.reward.goal_height  # H, the COM's height above its rest height on the table, plus the table top
-    lift = GRASP_HEIGHT + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
+    grasp_height = args.grasp_height if args.grasp_height is not None else GRASP_HEIGHTS[args.hand_pose]
+    lift = grasp_height + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
     if args.approach == "side":  # the palm closes at the centre of mass's height and rises by the same 0.3 m
         base = side_script(lift=goal - env.scene.table_top + args.lift_extra)
     else:
-        base = GraspScript(above_com=(0.13, GRASP_HEIGHT, lift + args.lift_extra))
+        base = GraspScript(above_com=(0.13, grasp_height, lift + args.lift_extra), hand_pose=args.hand_pose)
     script = replace(base, plan=base.plan[:-1] + ((*base.plan[-1][:3], args.hold_steps),))
     print(f"{env}; object centre of mass at {com0:.3f} m, {args.approach} grasp, palm lifted to "
           f"{script.above_com[2]:.3f} m over it")
     noise = torch.full((env.num_actions,), args.action_noise)
     noise[NUM_ARM:] *= args.noise_on != "arm"
     noise[:NUM_ARM] *= args.noise_on != "hand"
-    per_hand = run_scripted_grasp(env, set_backs, script, action_noise=noise, seed=args.seed)
+    per_hand = run_scripted_grasp(env, set_backs, script, action_noise=noise, seed=args.seed,
+                                  contacts_at=args.contacts_at)
     for hand, r in per_hand.items():
         print(f"{hand:>8}: highest COM {r['highest_com_z']} final {r['final_com_z']} success {r['succeeded']}")
+        for step, reports in r.get("contacts", {}).items():
+            for j, c in enumerate(reports):
+                print(f"{hand:>8} env {j} after step {step}: " + ("episode ended" if c is None else contact_line(c)))
     rates = {h: sum(r["succeeded"]) / len(r["succeeded"]) for h, r in per_hand.items()}
     print(f"success rate per hand over {len(set_backs)} envs: {rates}")
     metrics = {"object": args.object, "set_backs": list(args.set_backs), "env_set_backs": list(set_backs),
                "action_noise": args.action_noise, "noise_on": args.noise_on, "success_rate": rates, "start_com_z": round(com0, 4),
                "goal_height": goal, "success_steps": env.cfg.success_steps,
-               "per_hand": per_hand, "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()},
+               "per_hand": per_hand, "hand_grasp_set_back": {h.name: h.grasp_set_back for h in env.hands},
+               "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()},
                "buffers": env.buffers.report()}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),
               "below_top": script.below_top,
               "plan": [list(s) for s in script.plan], "retarget": type(env.retargeters[0]).__name__,
-              "approach": args.approach, "lift_extra": args.lift_extra, "copies": args.copies,
+              "approach": args.approach, "hand_pose": args.hand_pose, "lift_extra": args.lift_extra, "copies": args.copies,
               "action_noise": args.action_noise, "noise_on": args.noise_on, "seed": args.seed,
-              "scene_overrides": scene_overrides}
+              "contacts_at": list(args.contacts_at), "scene_overrides": scene_overrides}
     path = write_result("scripted_grasp", args.object, metrics, config, device=args.device,
                         wall_s=time.time() - t0, out_dir=args.results_dir)
     print(f"result: {path}")

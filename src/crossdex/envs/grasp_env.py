@@ -266,12 +266,16 @@ class GraspEnv(VecEnv):
     def hand_targets(self, i: int, g: HandGroup, a_hand: torch.Tensor) -> torch.Tensor:
         """Joint targets of hand group ``i``'s actuated joints (``g.driven_idx`` order) for normalised hand actions
         ``a_hand`` (n, k or the raw width), before smoothing."""
+        return self.hand_joint_targets(i, g, a_hand)[:, g.driven_idx]
+
+    def hand_joint_targets(self, i: int, g: HandGroup, a_hand: torch.Tensor) -> torch.Tensor:
+        """Every hand joint's position (``g.info.hand_joints`` order, coupled ones included) that hand group ``i``'s
+        normalised hand actions ``a_hand`` ask for, within the joint limits."""
         if self.cfg.action_mode == "eigengrasp":
             q = self.retargeters[i](self.eigen.pose(a_hand))
         else:
             q = scale_to_limits(a_hand[:, : g.num_dof], g.hand_lo, g.hand_hi)
-        q = torch.minimum(torch.maximum(q, g.hand_lo), g.hand_hi)
-        return q[:, g.driven_idx]
+        return torch.minimum(torch.maximum(q, g.hand_lo), g.hand_hi)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         alpha = self.cfg.action_moving_average

@@ -2,7 +2,8 @@
 
 Two approaches. ``top`` (the default): the arm follows inverse-kinematics waypoints with the palm facing down over
 the object's centre of mass (approach, grasp height, lift height, all raised alike for a tall object so that the
-palm does not close inside it; the palm set back along the finger axis so the object sits under the fingers' base).
+palm does not close inside it; the palm set back along the finger axis so the object sits under the fingers' base,
+by the env's set-back plus the hand's own ``grasp_set_back``, cfg/hands/).
 ``side`` (tall objects, which a top-down close tips over): the palm faces the object from the arm's side with the
 fingers horizontal, at the height of its centre of mass, reached along straight Cartesian paths (dense IK points)
 over the object and down behind it, since a joint-space move from the rest pose sweeps the hand through it. The hand
@@ -24,15 +25,19 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs.actions import unscale_from_limits
+from crossdex.envs.contact_report import object_contacts
 from crossdex.envs.grasp_env import GraspEnv
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
+from crossdex.human.eigengrasp import Eigengrasp
+from crossdex.human.pinch import pinch_coordinates
 from crossdex.objects.catalog import resolve_objects
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.scene.ik import reach
 
 
 APPROACHES = ("top", "side")
+HAND_POSES = ("power", "pinch")
 
 
 @dataclass(frozen=True)
@@ -62,14 +67,26 @@ class GraspScript:
     clearance: float = 0.08
     finger_side: int = -1
     path_points: int = 12
+    # power: GRAB's first eigengrasp from its minimum (open) to its maximum (closed), the palm placed by
+    # ``above_com``; pinch (top only, thin objects): the mean pose (open) to the thumb-index pinch
+    # (crossdex.human.pinch), the heights of ``above_com`` and the set-back measured from the point between the
+    # closed thumb's and index finger's tips instead of the palm
+    hand_pose: str = "power"
 
     def __post_init__(self) -> None:
         if self.approach not in APPROACHES:
             raise ValueError(f"grasp approach {self.approach!r}: choose from {', '.join(APPROACHES)}")
+        if self.hand_pose not in HAND_POSES:
+            raise ValueError(f"grasp hand pose {self.hand_pose!r}: choose from {', '.join(HAND_POSES)}")
+        if self.hand_pose == "pinch" and self.approach != "top":
+            raise ValueError("a pinch grasp comes from the top: use approach 'top' with hand pose 'pinch'")
 
 
-def approach_script(approach: str) -> GraspScript:
-    """The default script of an approach (``--approach``)."""
+def approach_script(approach: str, hand_pose: str = "power") -> GraspScript:
+    """The default script of an approach and hand pose (``--approach``, ``--hand-pose``); a pinch closes with the
+    point between the tips at the object's centre of mass."""
+    if hand_pose == "pinch":
+        return GraspScript(above_com=(0.13, 0.0, 0.2), hand_pose="pinch", approach=approach)
     return side_script() if approach == "side" else GraspScript()
 
 
@@ -97,18 +114,21 @@ def add_grasp_cli_args(p: argparse.ArgumentParser, copies: int) -> None:
                    help="palm behind the centre along the finger axis (m), comma-separated")
     p.add_argument("--copies", type=int, default=copies, help="envs per set-back and hand, each with its own noise")
     p.add_argument("--device", default="cpu")
-    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
     p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
     p.add_argument("--approach", choices=APPROACHES, default="top",
                    help="top: palm down over the object; side: palm towards it from the arm's side, fingers "
                         "horizontal (tall objects)")
+    p.add_argument("--hand-pose", choices=HAND_POSES, default="power",
+                   help="power: GRAB's first eigengrasp, open to closed; pinch (top only): the mean pose to a "
+                        "thumb-index pinch placed at the object (thin objects)")
 
 
 def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
                      ) -> tuple[list[str], dict[str, Any], SceneCfg]:
     """The hands, scene overrides and scene of :func:`add_grasp_cli_args`'s options, checked (object, hands, scene
-    keys, ``--copies``); bad input ends the tool with one usage line (exit status 2)."""
+    keys, ``--copies``, a pinch from the top only); bad input ends the tool with one usage line (exit status 2)."""
     try:
         hands = resolve_hands(args.hands)
         scene_overrides = parse_overrides(args.scene, "--scene")
@@ -117,6 +137,8 @@ def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
             resolve_objects([args.object])
     except CrossDexError as exc:
         p.error(str(exc))
+    if args.hand_pose == "pinch" and args.approach != "top":
+        p.error(f"--hand-pose pinch comes from the top; got --approach {args.approach}")
     if args.copies < 1:
         p.error(f"--copies {args.copies} must be at least 1")
     return hands, scene_overrides, scene
@@ -133,16 +155,34 @@ def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScrip
     g = env.groups[group]
     m, d = g.mjm, mujoco.MjData(g.mjm)
     mujoco.mj_forward(m, d)
-    over = height_reference(m, d, g.obj_body, script)
+    pinch = script.hand_pose == "pinch"
+    over = d.xipos[g.obj_body].copy() if pinch else height_reference(m, d, g.obj_body, script)
+    offset = pinch_offset(env, group) if pinch else np.zeros(3)  # palm frame: palm site -> the placed point
+    set_back += 0.0 if pinch else g.hand.grasp_set_back  # a power grasp's palm sits back as far as its hand needs
     normal, down = np.asarray(g.hand.retarget.palm_normal), np.array([0.0, 0.0, -1.0])
     out = []
     for height in script.above_com:
         target = over + [0.0, 0.0, height]
         reach(m, d, g.info.palm_site, target, axis=normal, axis_target=down)
-        finger_axis = d.site_xmat[g.palm_site].reshape(3, 3) @ np.asarray(g.hand.retarget.finger_axis)
-        reach(m, d, g.info.palm_site, target - set_back * finger_axis, axis=normal, axis_target=down)
+        rot = d.site_xmat[g.palm_site].reshape(3, 3)
+        finger_axis = rot @ np.asarray(g.hand.retarget.finger_axis)
+        reach(m, d, g.info.palm_site, target - rot @ offset - set_back * finger_axis, axis=normal, axis_target=down)
         out.append([torch.tensor(d.qpos[g.arm_qadr.numpy()], dtype=torch.float32)])
     return out
+
+
+def pinch_offset(env: GraspEnv, group: int) -> np.ndarray:
+    """The point between the thumb's and the index finger's tips of hand group ``group`` closed in its pinch
+    (the joints its retarget network gives :func:`grasp_hand_actions`' ``closed``), in the palm site's frame (m),
+    the arm at its model pose (the offset is in the palm's frame, so the arm's pose does not matter)."""
+    g = env.groups[group]
+    closed = grasp_hand_actions(env, "pinch")["closed"].to(env.device)
+    q = env.hand_joint_targets(group, g, closed[None])[0]
+    m, d = g.mjm, mujoco.MjData(g.mjm)
+    d.qpos[g.hand_qadr.cpu().numpy()] = q.detach().cpu().numpy()
+    mujoco.mj_forward(m, d)
+    tips = d.site_xpos[g.all_tip_sites[:2].cpu().numpy()]
+    return d.site_xmat[g.palm_site].reshape(3, 3).T @ (tips.mean(axis=0) - d.site_xpos[g.palm_site])
 
 
 def side_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScript) -> ArmPath:
@@ -215,15 +255,27 @@ def object_extent(m: mujoco.MjModel, d: mujoco.MjData, body: int, direction: np.
     return far
 
 
-def power_grasp_actions(env: GraspEnv) -> dict[str, torch.Tensor]:
-    """Normalised eigengrasp actions of the open and the closed hand (first eigengrasp at its min / max)."""
-    basis = env.eigen.basis
-    out = {}
-    for name, value in (("open", basis.min_values[0]), ("closed", basis.max_values[0])):
-        w = torch.zeros(basis.k)
-        w[0] = value
-        out[name] = unscale_from_limits(w, basis.min_values, basis.max_values).clamp(-1, 1)
-    return out
+def grasp_hand_actions(env: GraspEnv, hand_pose: str = "power") -> dict[str, torch.Tensor]:
+    """Normalised eigengrasp actions of the open and the closed hand: ``power``, the first eigengrasp at its min /
+    max; ``pinch``, the mean pose (all coordinates 0) / the thumb-index pinch (:func:`pinch_coordinates`)."""
+    basis = env.eigen.basis.to("cpu")
+    if hand_pose == "pinch":
+        coords = {"open": torch.zeros(basis.k), "closed": _pinch(basis)}
+    else:
+        coords = {name: torch.zeros(basis.k).index_fill(0, torch.tensor([0]), float(value))
+                  for name, value in (("open", basis.min_values[0]), ("closed", basis.max_values[0]))}
+    return {name: unscale_from_limits(w, basis.min_values, basis.max_values).clamp(-1, 1)
+            for name, w in coords.items()}
+
+
+_PINCHES: dict[int, torch.Tensor] = {}
+
+
+def _pinch(basis: Eigengrasp) -> torch.Tensor:
+    """:func:`pinch_coordinates` of GRAB's basis with ``basis.k`` components, computed once per k."""
+    if basis.k not in _PINCHES:
+        _PINCHES[basis.k] = pinch_coordinates(basis)
+    return _PINCHES[basis.k]
 
 
 def object_com_height(env: GraspEnv) -> torch.Tensor:
@@ -240,7 +292,7 @@ def scripted_actions(env: GraspEnv, set_backs: tuple[float, ...], script: GraspS
     per_hand = env.num_envs // len(env.groups)
     if per_hand != len(set_backs):
         raise ValueError(f"{per_hand} envs per hand for {len(set_backs)} set-backs: give one env per set-back")
-    hand_action = power_grasp_actions(env)
+    hand_action = grasp_hand_actions(env, script.hand_pose)
     rest = torch.tensor(env.cfg.arm_rest_pose, dtype=torch.float32)
     paths = []
     for i in range(len(env.groups)):
@@ -270,19 +322,22 @@ def along(points: torch.Tensor, a: float) -> torch.Tensor:
 
 
 def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript(),
-                       action_noise: float | torch.Tensor = 0.0, seed: int = 0) -> dict[str, dict[str, list[float]]]:
+                       action_noise: float | torch.Tensor = 0.0, seed: int = 0, contacts_at: tuple[int, ...] = ()
+                       ) -> dict[str, dict[str, Any]]:
     """Run ``script`` with env ``j`` of every hand using ``set_backs[j]`` (the env needs ``len(set_backs)`` envs per
     hand and episodes longer than the script; set-backs may repeat). ``action_noise``: Gaussian noise of this std
     (one number, or one per action dimension) added to the normalised actions (as a PPO policy's exploration adds it
     to its mean), then clipped to [-1, 1].
     Returns per hand, one entry per env: the object's final and highest centre-of-mass height (m; the highest before
     the episode ended), the control step at which the episode ended (-1: it did not) and whether it ended in
-    success."""
+    success; with ``contacts_at`` (control steps), ``contacts``: per step, per env, what holds the object after that
+    step (:func:`crossdex.envs.contact_report.object_contacts`; ``null`` for an env whose episode had ended)."""
     gen = torch.Generator().manual_seed(seed)
     highest = torch.full((env.num_envs,), -np.inf)
     ended = torch.full((env.num_envs,), -1, dtype=torch.long)
     succeeded = torch.zeros(env.num_envs, dtype=torch.bool)
     com = object_com_height(env)
+    contacts: dict[int, dict[str, list[dict | None]]] = {}
     for step, actions in enumerate(scripted_actions(env, set_backs, script)):
         actions = (actions + torch.as_tensor(action_noise) * torch.randn(actions.shape, generator=gen)).clamp(-1, 1)
         com_before = com
@@ -292,10 +347,16 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
         succeeded |= first_end & extras["success"].cpu()
         highest = torch.where(ended < 0, torch.maximum(highest, torch.where(first_end, com_before, com)), highest)
         ended = torch.where(first_end, torch.full_like(ended, step), ended)
+        if step in contacts_at:
+            for i, g in enumerate(env.groups):
+                contacts.setdefault(i, {})[str(step)] = [
+                    object_contacts(g, w) if ended[env.slices[i].start + w] < 0 else None for w in range(g.num_envs)]
     out = {}
     for i, h in enumerate(env.hands):
         s = env.slices[i]
         out[h.name] = {"final_com_z": [round(float(z), 4) for z in com[s]],
                        "highest_com_z": [round(float(z), 4) for z in highest[s]],
                        "ended_at_step": [int(e) for e in ended[s]], "succeeded": [bool(v) for v in succeeded[s]]}
+        if contacts_at:
+            out[h.name]["contacts"] = contacts.get(i, {})
     return out

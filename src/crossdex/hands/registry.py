@@ -52,6 +52,9 @@ class HandCfg:
     actuated_joints: tuple[str, ...]
     coupled_joints: tuple[CoupledJoint, ...] = ()
     retarget: RetargetCfg = field(default_factory=RetargetCfg)
+    # added to every set-back of the scripted top-down power grasp (m; crossdex.envs.scripted_grasp): how much further
+    # back along the fingers this hand's palm centre must sit for its closed fingers to wrap the object
+    grasp_set_back: float = 0.0
 
     def __post_init__(self) -> None:
         where = f"cfg/hands/{self.name}.yaml"
