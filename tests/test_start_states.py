@@ -73,13 +73,26 @@ def test_stages_are_taken_in_the_order_of_the_script():
     # the side approach: a quarter into the 300 steps from the rest pose, then the ends of its next three phases
     steps = {name: stage.step(side_script()) for name, stage in STAGES.items()}
     assert steps == {"reach": 75, "approach": 360, "pregrasp": 420, "grasp": 480}
-    assert capture_steps(side_script(), ("reach", "pregrasp")) == 420
+    assert capture_steps(side_script(), ("reach", "pregrasp")) == 421  # the episode outlasts the stage's step
 
 
 def test_capture_refuses_a_script_longer_than_the_episodes():
     env = box_env(len(SET_BACKS) * len(HANDS))  # 300-step episodes: the side script's grasp comes at step 480
-    with pytest.raises(ValueError, match="stage 'grasp' at control step 480, after the env's episode_length 300"):
+    with pytest.raises(ValueError, match="stage 'grasp' at control step 480, not before the end of the env's "
+                                         "300-step episodes: give the env episodes of at least 481 steps"):
         capture_grasp_states(env, SET_BACKS, side_script(), stages=("reach", "grasp"))
+
+
+def test_episodes_of_capture_steps_keep_the_last_stages_states():
+    # the side script's approach ends at step 360: a 360-step episode ends there too, and its state is the next
+    # reset's (the bug that kept no side "grasp" state); capture_steps' 361 keeps it
+    script = side_script()
+    env = box_env(len(SET_BACKS) * len(HANDS), episode_length=capture_steps(script, ("approach",)))
+    states = capture_grasp_states(env, SET_BACKS, script, stages=("approach",))
+    assert [len(s) for s in states] == [len(SET_BACKS)] * len(HANDS)
+    with pytest.raises(ValueError, match="at least 361 steps"):
+        capture_grasp_states(box_env(len(SET_BACKS) * len(HANDS), episode_length=360), SET_BACKS, script,
+                             stages=("approach",))
 
 
 def test_reach_and_approach_states_lie_between_the_rest_pose_and_the_object(tmp_path, monkeypatch):
@@ -350,10 +363,10 @@ def test_each_world_starts_from_the_bank_of_the_object_it_holds(tmp_path, monkey
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
     approach_report = approach_report_tool()
 
-    from crossdex.envs.scripted_grasp import power_grasp_actions
+    from crossdex.envs.scripted_grasp import grasp_hand_actions
 
     env = box_env(2 * len(HANDS))
-    acts = power_grasp_actions(env)
+    acts = grasp_hand_actions(env)
     for name, expected in (("open", 0.0), ("closed", 1.0)):
         for i, g in enumerate(env.groups):
             g.qpos[:, g.hand_qadr[g.driven_idx]] = env.hand_targets(i, g, acts[name][None])[0]

@@ -193,8 +193,9 @@ def start_stages_option(text: str | None, from_start_states: bool) -> tuple[str,
 
 
 def capture_steps(script: "GraspScript", stages: tuple[str, ...]) -> int:
-    """The control steps ``script`` takes to reach the last of ``stages``: the episode length a capture needs."""
-    return max(STAGES[name].step(script) for name in check_stages(stages))
+    """The episode length a capture of ``stages`` needs: one control step more than ``script`` takes to reach the
+    last of them (an episode ends at its last step, and the state after that step is already the next reset)."""
+    return max(STAGES[name].step(script) for name in check_stages(stages)) + 1
 
 
 def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: "GraspScript",
@@ -209,10 +210,10 @@ def capture_grasp_states(env: "GraspEnv", set_backs: tuple[float, ...], script: 
     ends: dict[int, list[str]] = {}
     for name in check_stages(stages):
         ends.setdefault(STAGES[name].step(script), []).append(name)
-    if max(ends) > env.max_episode_length:  # every episode would time out first, and none of its states be kept
-        raise ValueError(f"the script reaches stage {ends[max(ends)][0]!r} at control step {max(ends)}, after the "
-                         f"env's episode_length {env.max_episode_length}: give the env episodes of at least "
-                         f"{max(ends)} steps")
+    if max(ends) >= env.max_episode_length:  # every episode would end first, and none of its states be kept
+        raise ValueError(f"the script reaches stage {ends[max(ends)][0]!r} at control step {max(ends)}, not before "
+                         f"the end of the env's {env.max_episode_length}-step episodes: give the env episodes of at "
+                         f"least {max(ends) + 1} steps")
     rest = env.scene.table_top
     kept: list[list[dict[str, torch.Tensor]]] = [[] for _ in env.groups]
     for _ in range(rounds):
