@@ -279,13 +279,20 @@ def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
     args = parse_args([*ARGS, "--recipe", "grasp-curriculum", "--env", "start_state_fraction=0.25",
                        "--scene", "substeps=2", "contact_solref=[0.02,1.0]"])
     assert args.env["start_state_fraction"] == 0.25 and args.env["arm_rest_pose"] == [0.0, 0.0, 0.8, 0.0, 0.0, 0.0]
-    assert args.scene == {"substeps": 2, "contact_solref": [0.02, 1.0]} and args.recipe == "grasp-curriculum"
+    assert args.scene == {"hand_damping": 0.2, "substeps": 2, "contact_solref": [0.02, 1.0]}  # ARGS' and these
+    assert args.recipe == "grasp-curriculum"
+    # a flag given twice adds to the first (tools/device/launch.sh appends a teacher's own arguments), the later
+    # value of a key winning
+    args = parse_args([*ARGS, "--scene", "substeps=2", "cone=elliptic", "--scene", "substeps=8",
+                       "--env", "episode_length=200", "--env", "success_steps=10"])
+    assert args.scene == {"hand_damping": 0.2, "substeps": 8, "cone": "elliptic"}
+    assert args.env == {"fall_height": 0.15, "episode_length": 200, "success_steps": 10}
     with pytest.raises(SystemExit):
         parse_args([*ARGS, "--recipe", "grasp-curiculum"])
     assert "unknown recipe 'grasp-curiculum'; valid: grasp-curriculum" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["grasp-curriculum", "grasp-curriculum-tall"])
+@pytest.mark.parametrize("name", ["grasp-curriculum", "grasp-curriculum-tall", "grasp-curriculum-tall-elliptic"])
 def test_every_shipped_recipe_builds_valid_configs(name):
     from crossdex.envs import load_env_cfg
     from crossdex.rl.config import load_recipe, load_train_cfg, recipe_names

@@ -124,9 +124,9 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--results-dir", type=Path, default=None, help="where the env_bench JSON goes (docs/results)")
-    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides for every measurement, e.g. substeps=2 ls_iterations=20")
-    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml overrides for every measurement, e.g. arm_action=cartesian (a training recipe)")
     p.add_argument("--variant", nargs="*", action="append", default=None, metavar="KEY=VALUE",
                    help="one more setting to compare (scene overrides on top of --scene); repeat it")

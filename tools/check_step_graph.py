@@ -50,8 +50,8 @@ def main() -> None:
     p.add_argument("--device", default="cuda:0")
     p.add_argument("--tol", type=float, default=1e-3)
     p.add_argument("--strict-steps", type=int, default=8, help="steps (after the eager warm-up) held to --tol")
-    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE", help="cfg/env.yaml overrides")
-    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE", help="cfg/scene.yaml overrides")
+    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE", help="cfg/env.yaml overrides")
+    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE", help="cfg/scene.yaml overrides")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args()
     try:

@@ -15,7 +15,8 @@
 #   EVAL_CKPT=path EVAL_NAME=name: also evaluate a checkpoint on every hand (run.sh eval), e.g. one carried in
 #   EXTRA_<obj>="args": more train_teacher arguments for that object's teacher alone (the job's name with every
 #            character but letters and digits as _; no spaces inside an argument), e.g.
-#            EXTRA_006_mustard_bottle="--recipe grasp-curriculum-tall" (the last --recipe wins)
+#            EXTRA_006_mustard_bottle="--recipe grasp-curriculum-tall" (the last --recipe wins; a second --scene,
+#            --env or --ppo adds to the call's, e.g. EXTRA_025_mug_elliptic="--scene cone=elliptic")
 #   DISTILL=objs: also distil those objects' teachers into a student (run.sh distill: teachers trained on this
 #            machine, else slim ones in ~/ckpt-in; DISTILL_ARGS: more train_student arguments)
 #   FINETUNE="leap:025_mug leap:025_mug:no_pretrain": also finetune a hand from an object's teacher (run.sh

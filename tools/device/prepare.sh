@@ -5,7 +5,9 @@
 # and the staged wheels. Each step is skipped
 # when its output exists, so a second run only packs again.
 # usage: [OBJS="025_mug 031_spoon"] [START_OBJS="025_mug"] [OBJECTIVES="dexpilot position vector"]
-#          [KS="1 3 18 36 45"] bash tools/device/prepare.sh
+#          [KS="1 3 18 36 45"] [CAPTURE_<obj>="capture_start_states args"] bash tools/device/prepare.sh
+# (CAPTURE_<obj>: that object's capture arguments, the name with every character but letters and digits as _, e.g.
+#  CAPTURE_006_mustard_bottle="--approach side --set-backs 0.0,0.03,0.06 --scene cone=elliptic"; docs/training.md)
 # (KS: the k ablation's DexPilot nets, packed into .devnets/, which takes staging calls of its own: pack.sh)
 # (OBJECTIVES: whose retarget nets, 2-2.5 min each on the CPU; with all three .devassets is ~48 MB, too much to carry
 #  beside the last wheel part: copy .devwheels/x3 to ~/stage in a call of its own, as x1 and x2)
@@ -34,8 +36,9 @@ for o in $start_objs; do
   if $py -c "import sys; from crossdex.hands import resolve_hands; from crossdex.envs.start_states import \
 start_states_path; sys.exit(any(not start_states_path(sys.argv[1], h).exists() for h in resolve_hands('train')))" "$o"
   then continue; fi
+  capture_var=CAPTURE_$(echo "$o" | tr -c 'A-Za-z0-9\n' _); capture=(${!capture_var:-})
   $py tools/capture_start_states.py --object "$o" --hands train --copies 4 --rounds 3 \
-    --stages reach,approach,pregrasp,grasp --device cpu
+    --stages reach,approach,pregrasp,grasp --device cpu "${capture[@]}"
 done
 ls .devwheels/p*/part.* > /dev/null 2>&1 || bash ../shared/device/stage-wheels.sh > /dev/null
 bash tools/device/pack.sh "$objs"

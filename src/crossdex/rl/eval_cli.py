@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> dict:
                    help="consecutive: 30 lifted steps in a row (the paper's text, the default); forced_lift: from "
                         "the first lifted step the targets are frozen for 30 steps and the hand must still be near "
                         "the object (the official code's test); cumulative: 30 lifted steps in all")
-    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml settings that replace the checkpoint's for this evaluation, e.g. "
                         "arm_rest_pose=[0,0,0.8,0,0,0] (results kept out of the tables)")
     p.add_argument("--results-dir", type=Path, default=None)

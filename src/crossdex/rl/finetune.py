@@ -100,7 +100,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     add_eval_rules_argument(p)
     p.add_argument("--eval-envs", type=int, default=None, help="envs for evaluation (default: the training env)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
-    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml settings that replace the pretrained policy's, e.g. arm_rest_pose=[0,0,0.8,0,0,0]")
     add_start_state_args(p)
     p.add_argument("--results-dir", type=Path, default=None)

@@ -71,11 +71,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
     p.add_argument("--recipe", default=None,
                    help="a training recipe of cfg/recipes/ (its env, scene and ppo overrides; the command line's win)")
-    p.add_argument("--env", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml overrides, e.g. action_moving_average=0.2 mass_range=[0.5,1.5]")
-    p.add_argument("--scene", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
-    p.add_argument("--ppo", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--ppo", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/ppo.yaml overrides with dotted keys, e.g. actor.distribution_cfg.init_std=0.3")
     add_method_args(p)  # --method (crossdex, mt_raw_oa, mt_raw_a, mt_raw_o) and the ablation knobs
     p.add_argument("--results-dir", type=Path, default=None)
