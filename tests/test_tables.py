@@ -117,7 +117,7 @@ def test_main_table_pools_runs_and_objects(tables):
     assert (mug["leap"], mug["inspire"], mug["unseen avg"]) == ("0.700*", "0.100*", "0.400*")
     assert mug["recipe"] == "paper"  # the eval-only result of run a takes its run's recipe
     assert mug["protocol"] == f"trained on GPU · 025_mug · seed 0/1 · 4096/8192 envs · 100 it · 512 ep/hand · {H100}"
-    box = t.row("state teacher", "crossdex", "box")
+    box = tables[0]["cpu"].row("state teacher", "crossdex", "box")  # trained on the CPU: its own table
     assert (box["shadow"], box["allegro"], box["train avg"], box["unseen avg"]) == ("1.000", NOT_RUN, "1.000*",
                                                                                       NOT_RUN)
     assert box["recipe"] == ("start states 0.5, arm_action delta, success_rule cumulative, fall_penalty 10.0, "
@@ -130,7 +130,8 @@ def test_main_table_pools_runs_and_objects(tables):
     assert (cartesian["shadow"], cartesian["allegro"]) == ("0.330", NOT_RUN)
     crossdex_rows = [row[2:4] for row in t.rows if row[:2] == ["state teacher", "crossdex"]]
     assert crossdex_rows == [["006_mustard_bottle", "paper"], ["025_mug", "paper"], ["mean of 2 objects", "paper"],
-                             ["box", box["recipe"]], ["025_mug", "arm_action cartesian"]]
+                             ["025_mug", "arm_action cartesian"]]
+    assert [row[:3] for row in tables[0]["cpu"].rows] == [["state teacher", "crossdex", "box"]]
     assert t.row("state teacher", "mt_raw_a", "025_mug")["shadow"] == "0.300"
     for method in ("mt_raw_oa", "mt_raw_o"):
         row = t.row("state teacher", method)
@@ -218,8 +219,9 @@ def test_runs_trained_on_the_cpu_and_on_a_gpu_get_rows_of_their_own(tmp_path):
             "checkpoint": "/runs/g/model_99.pt"},
            {"ckpt": "/runs/g/model_99.pt", "seed": 1, **CROSSDEX}, date="2026-12-21T10:00:00+00:00", device="cpu")
     results, skipped = load_results(d)
-    main = build_tables(results, skipped)["main"]
-    rows = [dict(zip(main.columns, row)) for row in main.rows if row[:3] == ["state teacher", "crossdex", "025_mug"]]
+    built = build_tables(results, skipped)
+    rows = [dict(zip(built[name].columns, row)) for name in ("main", "cpu") for row in built[name].rows
+            if row[:3] == ["state teacher", "crossdex", "025_mug"]]
     assert [(r["shadow"], r["leap"], r["protocol"].split(" · ")[0]) for r in rows] == [
         ("0.800", "0.700", "trained on GPU"), ("0.000", NOT_RUN, "trained on CPU")]
 
@@ -337,3 +339,83 @@ def test_a_student_is_labelled_with_its_teachers_recipe(tmp_path):
     main = build_tables(results, skipped)["main"]
     recipes = sorted(row[3] for row in main.rows if row[:2] == ["vision student", "crossdex"] and row[2] != "—")
     assert recipes == ["arm_action cartesian", "arm_action cartesian, fall_penalty 10.0"]
+
+
+def test_headline_pools_each_ablation_objects_newest_gpu_recipe(tmp_path):
+    """Per YCB-5 object the GPU runs of its newest recipe (seeds pooled), chosen once for both rules; an object missing
+    under a rule is counted out loud; CPU runs and older recipes stay out."""
+    d = tmp_path / "results"
+    d.mkdir()
+    train = {"shadow": 0.8, "allegro": 0.6, "svh": 0.4, "ability": 0.2}
+
+    curriculum = {"env_overrides": {"start_state_fraction": 0.5, "arm_action": "cartesian"}}
+    for seed, value in ((0, 0.2), (1, 0.6)):  # two seeds of the newest recipe: pooled
+        metrics, config = _teacher("025_mug", {**train, "shadow": value, "leap": 0.5}, f"mug{seed}", seed=seed,
+                                   **curriculum)
+        official = {"by_success_rule": {"forced_lift": {"success": {**train, "shadow": 0.5, "leap": 0.1}}}}
+        _write(d, f"mug{seed}", "teacher_eval", metrics | official, config, date="2026-12-21T10:00:00+00:00")
+    _write(d, "mug-old", "teacher_eval", *_teacher("025_mug", {h: 0.0 for h in train}, "old"),  # an older recipe
+           date="2026-12-19T10:00:00+00:00")
+    _write(d, "mug-cpu", "teacher_eval", *_teacher("025_mug", {h: 1.0 for h in train}, "cpu", envs=64, **curriculum),
+           date="2026-12-22T10:00:00+00:00", device="cpu")  # trained on the CPU: not in the headline
+    metrics, config = _teacher("054_softball", {h: 1.0 for h in train}, "ball", **curriculum)
+    _write(d, "ball", "teacher_eval", metrics | {"success_rule": "forced_lift"}, config)  # the official test only
+    results, skipped = load_results(d)
+    row = build_tables(results, skipped)["headline"].row("state teacher", "crossdex")
+    assert row["objects"] == "2 of YCB-5 (no 006_mustard_bottle, 031_spoon, 065-j_cups)"
+    # 30 in a row: the mug alone (shadow pooled over seeds 0.4), one of five objects
+    assert row["train avg"] == f"{(0.4 + 0.6 + 0.4 + 0.2) / 4:.3f} (1/5)" and row["unseen avg"] == "0.500* (1/5)"
+    # the official test: the mug (0.425 over its hands) and the softball (1.0)
+    assert row["train avg, official test"] == f"{(0.425 + 1.0) / 2:.3f} (2/5)"
+    assert row["paper train / unseen"] == "0.892 / 0.482 (YCB-5)"
+    assert row["recipe"] == "start states 0.5, arm_action cartesian"
+    assert "seed 0/1" in row["protocol"] and "64 envs" not in row["protocol"]
+    raw = build_tables(results, skipped)["headline"].row("state teacher", "mt_raw_a")
+    assert (raw["objects"], raw["train avg"], raw["paper train / unseen"]) == ("—", NOT_RUN, "—")
+
+
+def test_a_run_of_a_named_recipe_reads_the_recipes_name(tmp_path):
+    from crossdex.rl.config import load_recipe
+
+    recipe = load_recipe("grasp-curriculum")
+    d = tmp_path / "results"
+    d.mkdir()
+    _write(d, "named", "teacher_eval", *_teacher("025_mug", {"shadow": 0.9}, "n", env_overrides=recipe["env"],
+                                                 scene_overrides=recipe["scene"], ppo_overrides=recipe["ppo"],
+                                                 recipe="grasp-curriculum"))
+    changed = {**recipe["env"], "start_state_fraction": 0.75}  # not the recipe any more: its settings, listed
+    _write(d, "changed", "teacher_eval", *_teacher("031_spoon", {"shadow": 0.1}, "c", env_overrides=changed))
+    results, skipped = load_results(d)
+    main = build_tables(results, skipped)["main"]
+    assert main.row("state teacher", "crossdex", "025_mug")["recipe"] == "grasp-curriculum"
+    assert main.row("state teacher", "crossdex", "031_spoon")["recipe"].startswith("start states 0.75, stages ")
+
+
+def _scripted(obj: str, succeeded: dict, scene: dict | None = None, **config) -> tuple[dict, dict]:
+    per_hand = {h: {"succeeded": s, "highest_com_z": [0.6] * len(s)} for h, s in succeeded.items()}
+    return ({"object": obj, "set_backs": [0.02, 0.04], "per_hand": per_hand},
+            {"object": obj, "above_com": [0.13, 0.05, 0.35], "action_noise": 0.0, "scene_overrides": scene or {},
+             **config})
+
+
+def test_scripted_grasps_get_a_row_per_setup_from_its_newest_file(tmp_path):
+    d = tmp_path / "results"
+    d.mkdir()
+    _write(d, "s-old", "scripted_grasp", *_scripted("025_mug", {"shadow": [False, False]}),
+           date="2026-12-19T10:00:00+00:00", device="cpu")  # the same setup, older code: superseded
+    _write(d, "s-new", "scripted_grasp", *_scripted("025_mug", {"shadow": [True, False], "allegro": [True, True]}),
+           device="cpu")
+    _write(d, "s-elliptic", "scripted_grasp",
+           *_scripted("025_mug", {"shadow": [True, True]}, scene={"cone": "elliptic"}), device="cpu")
+    _write(d, "s-pinch", "scripted_grasp",  # older files lack approach and hand pose: top and power
+           *_scripted("031_spoon", {"ability": [False, True]}, approach="top", hand_pose="pinch"), device="cpu")
+    results, skipped = load_results(d)
+    tables = build_tables(results, skipped)
+    t = tables["scripted"]
+    assert len(t.rows) == 3 and t.columns[6:10] == ["shadow", "allegro", "ability", "file"]
+    mug = t.row("025_mug", "top, power", "0.13 / 0.05 / 0.35", "0.02, 0.04", "none", "default")
+    assert (mug["shadow"], mug["allegro"], mug["ability"], mug["file"]) == ("1/2", "2/2", "—", "s-new.json")
+    assert t.row("025_mug", "top, power", "0.13 / 0.05 / 0.35", "0.02, 0.04", "none", "cone elliptic")["shadow"] == "2/2"
+    assert t.row("031_spoon", "top, pinch")["ability"] == "1/2"
+    with pytest.raises(KeyError):  # every scripted result is covered by the table
+        tables["other"].row("scripted_grasp")

@@ -1,7 +1,8 @@
 """Paper-shaped tables from the result JSONs (``make tables``): ``docs/results/*.json`` -> ``docs/results.md``.
 
 Tables: main results (state teachers per method and object, vision students), finetuning on an unseen hand, and the
-retargeting-objective, eigengrasp-count and randomization ablations; then the result kinds not tabulated. A row
+retargeting-objective, eigengrasp-count and randomization ablations; the scripted grasps (:mod:`crossdex.scripted_table`);
+then the result kinds not tabulated. A row
 pools the results of one setup (method + ablation knobs, :mod:`crossdex.rl.baselines`) and one training recipe (the
 run's non-paper training aids, :func:`training_aids`; "paper" for none): within a run (one ``run_id``, else one
 checkpoint folder) the newest value per hand, then the mean over runs (seeds) and, where a row spans several
@@ -23,6 +24,7 @@ from typing import Any
 
 from crossdex.config import read_yaml
 from crossdex.hands import test_hand_names, train_hand_names
+from crossdex.objects.catalog import OBJECT_SETS
 from crossdex.paths import CFG_DIR, REPO_ROOT
 from crossdex.rl.baselines import ablation_choices, ablation_values, infer_method, method_names, method_overrides, \
     variant_keys
@@ -322,6 +324,22 @@ def training_aids(r: Result) -> str | None:
     return ", ".join(aids) or None
 
 
+@functools.cache
+def recipe_names_by_aids() -> dict[str, str]:
+    """Training-aids text (:func:`training_aids`) -> the name of the cfg/recipes/ file whose overrides make exactly
+    those aids, so that a row trained with ``--recipe NAME`` reads NAME instead of a list of settings."""
+    from crossdex.rl.config import load_recipe, recipe_names
+
+    out = {}
+    for name in recipe_names():
+        recipe = load_recipe(name)
+        config = {"env_overrides": recipe["env"], "scene_overrides": recipe["scene"], "ppo_overrides": recipe["ppo"]}
+        aids = training_aids(Result(Path(name), "teacher_eval", "", "", {}, config))
+        if aids:
+            out.setdefault(aids, name)
+    return out
+
+
 # ------------------------------------------------------------------------------------------------ tables
 
 
@@ -382,6 +400,11 @@ MAIN_TABLES = {
 }
 
 
+CPU_RULES = {"consecutive": "30 lifted steps in a row", "forced_lift": "the official code's test"}
+CPU_NOTE = ("Tens of envs and well under a million samples per run: the debugging runs of the set-ups that led to the "
+            "GPU recipes (docs/training.md), kept for the record, not results.")
+
+
 class Tabulator:
     """Builds the tables from a list of results and remembers which results some table used."""
 
@@ -404,8 +427,10 @@ class Tabulator:
         """The training recipe of a result: its own overrides where it records them (training results, newer
         evaluations), else its run's."""
         if "env_overrides" in r.config:
-            return training_aids(r) or PAPER_RECIPE
-        return self.recipes.get(r.run, UNRECORDED_RECIPE)
+            aids = training_aids(r) or PAPER_RECIPE
+        else:
+            aids = self.recipes.get(r.run, UNRECORDED_RECIPE)
+        return recipe_names_by_aids().get(aids, aids)
 
     def by_recipe(self, results: Iterable[Result]) -> list[tuple[str, list[Result]]]:
         """``results`` grouped by training recipe, the paper's first, then by first use."""
@@ -447,25 +472,35 @@ class Tabulator:
         return [f"{policy}, {PAPER}", "crossdex", entry["objects"], "as reported", *[DASH] * len(self.train),
                 fmt(entry["train"]), *[DASH] * len(self.test), fmt(entry["unseen"]), f"{entry['objects']}, as reported"]
 
-    def main_table(self, rule: str = "consecutive") -> Table:
+    def main_table(self, rule: str = "consecutive", cpu: bool = False) -> Table:
         """Success per hand of every teacher and student scored by ``rule``: ``consecutive`` (the paper's text, 30
-        lifted steps in a row) or ``forced_lift`` (the official code's test)."""
+        lifted steps in a row) or ``forced_lift`` (the official code's test). ``cpu``: only the runs trained at CPU
+        scale (development runs, a table of their own), else every other run."""
         cols = ["policy", "method", "objects", "recipe", *self.train, "train avg", *self.test, "unseen avg",
                 "protocol"]
         title, criterion = MAIN_TABLES[rule]
-        t = Table(title, cols, notes=[
-            f"Training hands: {', '.join(self.train)}; unseen (zero-shot): {', '.join(self.test)}. "
-            f"Deterministic policy, {criterion}. One row per object and training recipe (the run's "
-            "non-paper training aids; \"paper\": none), a mean row where a recipe spans several objects. `*`: not "
-            "every run (seed) or object of the row has that hand; the value is the mean over those that do."])
+        notes = [f"Training hands: {', '.join(self.train)}; unseen (zero-shot): {', '.join(self.test)}. "
+                 f"Deterministic policy, {criterion}. One row per object and training recipe (the run's "
+                 "non-paper training aids, or the name of the cfg/recipes/ file that sets exactly those; \"paper\": "
+                 "none), a mean row where a recipe spans several objects. `*`: not every run (seed) or object of "
+                 "the row has that hand; the value is the mean over those that do."]
+        if cpu:
+            title = f"Development runs trained on the CPU ({CPU_RULES[rule]})"
+            notes = [*notes, CPU_NOTE]
+        elif rule == "consecutive":
+            notes.append("Runs trained on the CPU (tens of envs) are in the development tables at the end.")
+        t = Table(title, cols, notes=notes)
         for policy, kind, paper in (("state teacher", "teacher_eval", "state"), ("vision student", "student_eval",
                                                                                  "student")):
             for method in method_names():
                 grouped = self.by_recipe(self.select(kind, method, rule))
+                shown = 0
                 for recipe, recipe_results in grouped:
                     # runs of one recipe trained on the CPU (tens of envs) and on a GPU (thousands): separate rows
                     by_device = group_by(recipe_results, lambda r: self.trained_on.get(r.run, ""))
                     for trained_on in sorted(by_device, key=lambda d: (d != "GPU", d)):
+                        if (trained_on == "CPU") != cpu:
+                            continue
                         by_objects = group_by(by_device[trained_on], lambda r: r.objects)
                         pools = []
                         for objects in sorted(by_objects):
@@ -477,9 +512,75 @@ class Tabulator:
                                                          if kind == "student_eval" else
                                                          f"mean of {len(pools)} objects", recipe, mean_over(pools),
                                                          trained_on))
-                if not grouped:
+                        shown += 1
+                if not shown and not cpu:
                     t.rows.append(self._hand_row(policy, method, DASH, DASH, Pooled({}, [])))
-            t.rows.append(self._paper_row(policy, self.paper["main"][paper]))
+            if not cpu:
+                t.rows.append(self._paper_row(policy, self.paper["main"][paper]))
+        return t
+
+    # -------------------------------------------------------------------------------------- headline
+    def newest_setup(self, results: Sequence[Result]) -> list[Result]:
+        """Of ``results``, those of the setup (objects and recipe) whose newest training result is the newest."""
+        groups = group_by(results, lambda r: (r.objects, self.recipe(r)))
+        if not groups:
+            return []
+
+        def trained(rs: list[Result]) -> str:
+            dates = [r.date for r in rs if "iters" in r.config] or [r.date for r in rs]
+            return max(dates)
+
+        return max(groups.values(), key=trained)
+
+    def headline_table(self) -> Table:
+        """The paper's YCB-5 protocol at a glance: per policy and method the GPU-trained runs of each ablation object's
+        newest setup, pooled, then the mean over objects, under both success rules, beside the paper."""
+        ycb5 = OBJECT_SETS["ycb5"]
+        cols = ["policy", "method", "objects", "train avg", "unseen avg", "train avg, official test",
+                "unseen avg, official test", "paper train / unseen", "recipe", "protocol"]
+        t = Table("Headline: the paper's YCB-5 protocol", cols, notes=[
+            f"State teachers: per object of YCB-5 ({', '.join(ycb5)}) the runs trained on a GPU under that object's "
+            "newest recipe (all its seeds pooled, older recipes left to the main tables), then the mean over the "
+            "objects that have one under the column's rule (\"(4/5)\": four of the five; `*`: a hand missing in some "
+            "run). Vision students: the newest GPU-trained student setup "
+            "(its objects, its recipe). First pair of columns: 30 lifted steps in a row (the paper's text); second "
+            "pair: the official code's test. Train avg: Shadow, Allegro, SVH, Ability; unseen avg: LEAP and Inspire, "
+            "zero-shot. The per-hand values are in the main tables below."])
+        rules = ("consecutive", "forced_lift")
+        for policy, kind, paper in (("state teacher", "teacher_eval", "state"), ("vision student", "student_eval",
+                                                                                 "student")):
+            for method in method_names():
+                scored = {rule: [r for r in self.select(kind, method, rule) if "GPU" in self.trained_on.get(r.run, "")]
+                          for rule in rules}
+                either = [r for rule in rules for r in scored[rule]]
+                # one setup per object (teachers) or one in all (students), chosen over both rules' results
+                if kind == "teacher_eval":
+                    chosen = [g for o in ycb5 if (g := self.newest_setup([r for r in either if r.objects == (o,)]))]
+                else:
+                    chosen = [g for g in [self.newest_setup(either)] if g]
+                keys = [(g[0].objects, self.recipe(g[0])) for g in chosen]
+                cells, used = [], {}
+                for rule in rules:
+                    groups = [g for key in keys if (g := [r for r in scored[rule]
+                                                          if (r.objects, self.recipe(r)) == key])]
+                    pooled = mean_over([pool_runs(g) for g in groups]) if groups else Pooled({}, [])
+                    pair = [hand_mean(pooled, self.train), hand_mean(pooled, self.test)]
+                    if kind == "teacher_eval" and 0 < len(groups) < len(ycb5):
+                        pair = [c if c == NOT_RUN else f"{c} ({len(groups)}/{len(ycb5)})" for c in pair]
+                    cells += pair
+                    used.update({id(r): r for r in pooled.results})
+                objects = [o for objs, _ in keys for o in objs]
+                if kind == "teacher_eval" and 0 < len(objects) < len(ycb5):
+                    where = f"{len(objects)} of YCB-5 (no {', '.join(o for o in ycb5 if o not in objects)})"
+                elif kind == "teacher_eval":
+                    where = "YCB-5" if objects else DASH
+                else:
+                    where = describe_objects(objects) if objects else DASH
+                ref = self.paper["main"][paper] if method == "crossdex" else None
+                ref_cell = f"{fmt(ref['train'])} / {fmt(ref['unseen'])} ({ref['objects']})" if ref else DASH
+                recipes = list(dict.fromkeys(recipe for _, recipe in keys))
+                t.rows.append([policy, method, where, *cells, ref_cell, "; ".join(recipes) or DASH,
+                               protocol(list(used.values()))])
         return t
 
     # -------------------------------------------------------------------------------------- finetuning
@@ -611,11 +712,17 @@ class Tabulator:
 
 
 def build_tables(results: Sequence[Result], skipped: dict[str, str] | None = None) -> dict[str, Table]:
-    """All tables, by name: main, main_official, finetune, retarget, eigengrasps, randomization, other."""
+    """All tables, by name: headline, main, main_official, finetune, retarget, eigengrasps, randomization, cpu,
+    cpu_official (the runs trained on the CPU), scripted (scripted grasps), other."""
+    from crossdex.scripted_table import scripted_grasp_table  # it builds on this module's Table and Result
+
     tab = Tabulator(results)
-    tables = {"main": tab.main_table(), "main_official": tab.main_table("forced_lift"),
+    tables = {"headline": tab.headline_table(), "main": tab.main_table(), "main_official": tab.main_table("forced_lift"),
               "finetune": tab.finetune_table(), "retarget": tab.retarget_table(),
-              "eigengrasps": tab.eigengrasp_table(), "randomization": tab.randomization_table()}
+              "eigengrasps": tab.eigengrasp_table(), "randomization": tab.randomization_table(),
+              "cpu": tab.main_table(cpu=True), "cpu_official": tab.main_table("forced_lift", cpu=True)}
+    tables["scripted"], covered = scripted_grasp_table(tab.results)
+    tab.matched.update(id(r) for r in covered)
     tables["other"] = tab.other_table(skipped or {})
     return tables
 
@@ -625,7 +732,8 @@ def render(tables: dict[str, Table], source: str, count: int) -> str:
             f"Generated by `make tables` (`tools/make_tables.py`) from the {count} result files in `{source}`; "
             "do not edit by hand. Each row names its protocol: objects · training seeds · envs · PPO iterations · "
             "evaluation episodes per hand · device; the recipe column names the non-paper training aids of the row's "
-            "runs (\"paper\": none). A row pools the runs of one setup and recipe (newest value per hand and run, "
+            "runs, or the cfg/recipes/ file that sets exactly those (\"paper\": none). The headline comes first; runs "
+            "trained on the CPU have tables of their own at the end. A row pools the runs of one setup and recipe (newest value per hand and run, "
             "then the mean over runs and objects). \"not run\": no result yet. Paper numbers: "
             "`cfg/paper_results.yaml`. Methods and knobs: [docs/finetune.md](finetune.md).", ""]
     return "\n".join(head) + "\n" + "\n".join(t.markdown() for t in tables.values())
