@@ -419,3 +419,24 @@ def test_scripted_grasps_get_a_row_per_setup_from_its_newest_file(tmp_path):
     assert t.row("031_spoon", "top, pinch")["ability"] == "1/2"
     with pytest.raises(KeyError):  # every scripted result is covered by the table
         tables["other"].row("scripted_grasp")
+
+
+def test_a_hands_own_set_back_makes_its_own_scripted_row_and_is_named(tmp_path):
+    d = tmp_path / "results"
+    d.mkdir()
+    before, config = _scripted("025_mug", {"svh": [False, False]})
+    _write(d, "s-before", "scripted_grasp", before, config, date="2026-12-19T10:00:00+00:00", device="cpu")
+    after, config = _scripted("025_mug", {"svh": [True, False]})
+    after["hand_grasp_set_back"] = {"svh": 0.04, "shadow": 0.0}
+    _write(d, "s-after", "scripted_grasp", after, config, device="cpu")
+    results, skipped = load_results(d)
+    t = build_tables(results, skipped)["scripted"]
+    assert len(t.rows) == 2
+    assert t.row("025_mug", "top, power", "0.13 / 0.05 / 0.35", "0.02, 0.04")["svh"] == "0/2"
+    assert t.row("025_mug", "top, power", "0.13 / 0.05 / 0.35", "0.02, 0.04 (svh +0.04)")["svh"] == "1/2"
+    side, config = _scripted("006_mustard_bottle", {"svh": [False, False]}, approach="side")
+    side["hand_grasp_set_back"] = {"svh": 0.04}  # recorded, but a side grasp does not use it
+    _write(d, "s-side", "scripted_grasp", side, config, device="cpu")
+    results, skipped = load_results(d)
+    t = build_tables(results, skipped)["scripted"]
+    assert t.row("006_mustard_bottle", "side, power", "0.13 / 0.05 / 0.35", "0.02, 0.04")["svh"] == "0/2"

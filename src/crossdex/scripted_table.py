@@ -27,7 +27,22 @@ def scripted_setup(r: Result) -> tuple[Any, ...]:
     c = r.config
     return (str(r.metrics.get("object", c.get("object", "?"))), c.get("approach", "top"), c.get("hand_pose", "power"),
             json.dumps(c.get("above_com")), json.dumps(r.metrics.get("set_backs")), float(c.get("action_noise", 0.0)),
-            c.get("noise_on", "all"), json.dumps(c.get("scene_overrides") or {}, sort_keys=True))
+            c.get("noise_on", "all"), json.dumps(c.get("scene_overrides") or {}, sort_keys=True),
+            json.dumps(_hand_set_backs(r), sort_keys=True))
+
+
+def _hand_set_backs(r: Result) -> dict[str, float]:
+    """The hands whose own ``grasp_set_back`` (cfg/hands/) moved their palm further back: a top-down power grasp's
+    only (files record it for every script; older files lack it)."""
+    if (r.config.get("approach", "top"), r.config.get("hand_pose", "power")) != ("top", "power"):
+        return {}
+    return {h: float(v) for h, v in (r.metrics.get("hand_grasp_set_back") or {}).items() if float(v)}
+
+
+def _set_backs(r: Result) -> str:
+    cell = ", ".join(f"{float(v):.2f}" for v in r.metrics.get("set_backs") or [])
+    extra = ", ".join(f"{h} +{v:.2f}" for h, v in sorted(_hand_set_backs(r).items()))
+    return f"{cell} ({extra})" if extra else cell
 
 
 def _scene(overrides: dict[str, Any]) -> str:
@@ -51,7 +66,7 @@ def scripted_grasp_table(results: Sequence[Result]) -> tuple[Table, list[Result]
         noise = float(r.config.get("action_noise", 0.0))
         above = r.config.get("above_com") or []
         t.rows.append([obj, f"{approach}, {pose}", " / ".join(f"{float(v):.2f}" for v in above),
-                       ", ".join(f"{float(v):.2f}" for v in r.metrics.get("set_backs") or []),
+                       _set_backs(r),
                        f"{noise:g} ({r.config.get('noise_on', 'all')})" if noise else "none",
                        _scene(r.config.get("scene_overrides") or {}), *cells, r.path.name])
     return t, scripted
