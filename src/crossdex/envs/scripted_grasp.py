@@ -79,7 +79,8 @@ class GraspScript:
         if self.hand_pose not in HAND_POSES:
             raise ValueError(f"grasp hand pose {self.hand_pose!r}: choose from {', '.join(HAND_POSES)}")
         if self.hand_pose == "pinch" and self.approach != "top":
-            raise ValueError("a pinch grasp comes from the top: use approach 'top' with hand pose 'pinch'")
+            raise ValueError(f"a pinch grasp comes from the top, not approach {self.approach!r}: use approach 'top' "
+                             "with hand pose 'pinch'")
 
 
 def approach_script(approach: str, hand_pose: str = "power") -> GraspScript:
@@ -137,8 +138,10 @@ def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
             resolve_objects([args.object])
     except CrossDexError as exc:
         p.error(str(exc))
-    if args.hand_pose == "pinch" and args.approach != "top":
-        p.error(f"--hand-pose pinch comes from the top; got --approach {args.approach}")
+    try:
+        approach_script(args.approach, args.hand_pose)  # GraspScript refuses a pinch from the side
+    except ValueError as exc:
+        p.error(str(exc))
     if args.copies < 1:
         p.error(f"--copies {args.copies} must be at least 1")
     return hands, scene_overrides, scene
