@@ -169,3 +169,6 @@ def test_a_hands_own_grasp_set_back_moves_its_power_grasp_back_along_the_fingers
     g.hand = replace(g.hand, grasp_set_back=0.0)
     assert own == pytest.approx(palm_at_grasp(0.04), abs=1e-3)  # the hand's 4 cm, as if the env had asked for them
     assert np.linalg.norm(own - palm_at_grasp(0.0)) == pytest.approx(0.04, abs=2e-3)
+    svh = load_hand("svh")  # only the top-down power grasp uses it (and a result file records what was used)
+    assert GraspScript().hand_set_back(svh) == 0.04
+    assert GraspScript(hand_pose="pinch").hand_set_back(svh) == 0.0 and side_script().hand_set_back(svh) == 0.0

@@ -435,7 +435,7 @@ def test_a_hands_own_set_back_makes_its_own_scripted_row_and_is_named(tmp_path):
     assert t.row("025_mug", "top, power", "0.13 / 0.05 / 0.35", "0.02, 0.04")["svh"] == "0/2"
     assert t.row("025_mug", "top, power", "0.13 / 0.05 / 0.35", "0.02, 0.04 (svh +0.04)")["svh"] == "1/2"
     side, config = _scripted("006_mustard_bottle", {"svh": [False, False]}, approach="side")
-    side["hand_grasp_set_back"] = {"svh": 0.04}  # recorded, but a side grasp does not use it
+    side["hand_grasp_set_back"] = {"svh": 0.04}  # as files before GraspScript.hand_set_back recorded it
     _write(d, "s-side", "scripted_grasp", side, config, device="cpu")
     results, skipped = load_results(d)
     t = build_tables(results, skipped)["scripted"]

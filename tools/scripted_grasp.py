@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> dict:
     metrics = {"object": args.object, "set_backs": list(args.set_backs), "env_set_backs": list(set_backs),
                "action_noise": args.action_noise, "noise_on": args.noise_on, "success_rate": rates, "start_com_z": round(com0, 4),
                "goal_height": goal, "success_steps": env.cfg.success_steps,
-               "per_hand": per_hand, "hand_grasp_set_back": {h.name: h.grasp_set_back for h in env.hands},
+               "per_hand": per_hand, "hand_grasp_set_back": {h.name: script.hand_set_back(h) for h in env.hands},
                "any_set_back_succeeded": {h: any(r["succeeded"]) for h, r in per_hand.items()},
                "buffers": env.buffers.report()}
     config = {"hands": hands, "object": args.object, "device": args.device, "above_com": list(script.above_com),

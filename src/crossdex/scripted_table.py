@@ -33,7 +33,8 @@ def scripted_setup(r: Result) -> tuple[Any, ...]:
 
 def _hand_set_backs(r: Result) -> dict[str, float]:
     """The hands whose own ``grasp_set_back`` (cfg/hands/) moved their palm further back: a top-down power grasp's
-    only (files record it for every script; older files lack it)."""
+    only (``GraspScript.hand_set_back``; files of 2026-12-22 before 11:00 UTC record it for every script, older ones
+    lack it)."""
     if (r.config.get("approach", "top"), r.config.get("hand_pose", "power")) != ("top", "power"):
         return {}
     return {h: float(v) for h, v in (r.metrics.get("hand_grasp_set_back") or {}).items() if float(v)}

@@ -28,7 +28,7 @@ from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.contact_report import object_contacts
 from crossdex.envs.grasp_env import GraspEnv
 from crossdex.errors import CrossDexError
-from crossdex.hands import resolve_hands
+from crossdex.hands import HandCfg, resolve_hands
 from crossdex.human.eigengrasp import Eigengrasp
 from crossdex.human.pinch import pinch_coordinates
 from crossdex.objects.catalog import resolve_objects
@@ -81,6 +81,12 @@ class GraspScript:
         if self.hand_pose == "pinch" and self.approach != "top":
             raise ValueError(f"a pinch grasp comes from the top, not approach {self.approach!r}: use approach 'top' "
                              "with hand pose 'pinch'")
+
+
+    def hand_set_back(self, hand: HandCfg) -> float:
+        """What ``hand``'s own ``grasp_set_back`` (cfg/hands/) adds to this script's set-backs (m): all of it for the
+        top-down power grasp, nothing for a pinch (placed by its tips) or the side approach."""
+        return hand.grasp_set_back if (self.approach, self.hand_pose) == ("top", "power") else 0.0
 
 
 def approach_script(approach: str, hand_pose: str = "power") -> GraspScript:
@@ -161,7 +167,7 @@ def arm_waypoints(env: GraspEnv, group: int, set_back: float, script: GraspScrip
     pinch = script.hand_pose == "pinch"
     over = d.xipos[g.obj_body].copy() if pinch else height_reference(m, d, g.obj_body, script)
     offset = pinch_offset(env, group) if pinch else np.zeros(3)  # palm frame: palm site -> the placed point
-    set_back += 0.0 if pinch else g.hand.grasp_set_back  # a power grasp's palm sits back as far as its hand needs
+    set_back += script.hand_set_back(g.hand)  # a power grasp's palm sits back as far as its hand needs
     normal, down = np.asarray(g.hand.retarget.palm_normal), np.array([0.0, 0.0, -1.0])
     out = []
     for height in script.above_com:
