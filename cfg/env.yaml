@@ -43,6 +43,8 @@ reset_arm_noise: 0.2                     # rad, uniform, around arm_rest_pose
 reset_arm_noise_unit: rad                # rad: uniform within +-reset_arm_noise rad; range: each joint uniform
                                          # in reset_arm_noise x [lower, upper] of its limits (official CrossDex code,
                                          # resetDofPosRandomInterval 0.2: up to +-0.45-1.26 rad on the RM65)
+reset_hand_noise: 0.0                    # fraction of each hand joint's limits: the hand starts at rest + noise x
+                                         # ([lower, upper] - rest), uniform (official code: 0.2, like the arm's range)
 reset_object_xy_noise: 0.01              # m, uniform
 mount_noise_std: 0.01                    # m per axis, Gaussian, resampled at every reset
 friction_range: null                     # e.g. [0.7, 1.3]: per-world scaling of object friction

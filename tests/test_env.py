@@ -300,6 +300,54 @@ def test_reset_arm_noise_bounds(unit):
     assert (q.abs().max() > 0.3) == (unit == "range")
 
 
+def test_reset_hand_noise_draws_within_a_fraction_of_the_limits():
+    """reset_hand_noise 0.2: each hand joint starts within rest + 0.2 x ([lower, upper] - rest) (rest 0 inside the
+    limits), spread over that band, coupled joints follow their drivers, and the hand targets are the start pose."""
+    env = make_env(reset_hand_noise=0.2)
+    for i, g in enumerate(env.groups):
+        q, rest = g.qpos[:, g.hand_qadr], env._rest_hand_q[i]
+        index = {name: j for j, name in enumerate(g.info.hand_joints)}
+        free = [j for j, name in enumerate(g.info.hand_joints) if name not in {c.joint for c in g.hand.coupled_joints}]
+        lo, hi = (rest + 0.2 * (g.hand_lo - rest))[free], (rest + 0.2 * (g.hand_hi - rest))[free]
+        assert (q[:, free] >= lo - 1e-6).all() and (q[:, free] <= hi + 1e-6).all()
+        assert torch.allclose(env.targets[i][:, 6:], q[:, g.driven_idx])
+        for c in g.hand.coupled_joints:
+            follow = (c.multiplier * q[:, index[c.driver]] + c.offset).clamp(g.hand_lo[index[c.joint]],
+                                                                             g.hand_hi[index[c.joint]])
+            assert torch.allclose(q[:, index[c.joint]], follow, atol=1e-6)
+    spread = torch.cat([(g.qpos[:, g.hand_qadr] - env._rest_hand_q[i]).abs().max(0).values
+                        for i, g in enumerate(env.groups)])
+    assert spread.max() > 0.05
+    quiet = make_env()
+    for i, g in enumerate(quiet.groups):
+        assert torch.allclose(g.qpos[:, g.hand_qadr], quiet._rest_hand_q[i].expand(g.num_envs, -1))
+
+
+def test_start_distribution_switches_resets_and_restores():
+    """The official start (cfg/starts.yaml) inside ``start_distribution``: the arm around zero with 0.2 x its range,
+    the hand noisy; outside, the env's own bent-elbow start again; an unknown key is a one-line error."""
+    from crossdex.envs.config import start_settings
+
+    rest = (0.0, 0.0, 0.8, 0.0, 0.0, 0.0)
+    env = make_env(arm_rest_pose=rest)
+    every = torch.arange(NUM_ENVS)
+    with env.start_distribution(start_settings("official")):
+        env.reset(every)
+        for g in env.groups:
+            q = g.qpos[:, g.arm_qadr]
+            assert (q >= 0.2 * g.arm_lo - 1e-6).all() and (q <= 0.2 * g.arm_hi + 1e-6).all()
+        assert any((g.qpos[:, g.hand_qadr] != env._rest_hand_q[i]).any() for i, g in enumerate(env.groups))
+    env.reset(every)
+    for i, g in enumerate(env.groups):
+        assert ((g.qpos[:, g.arm_qadr] - torch.tensor(rest)).abs() <= 0.2 + 1e-6).all()
+        assert torch.allclose(g.qpos[:, g.hand_qadr], env._rest_hand_q[i].expand(g.num_envs, -1))
+    with pytest.raises(ConfigError, match="not start keys"):
+        with env.start_distribution({"seed": 3}):
+            pass
+    with pytest.raises(ConfigError, match="start 'zero' is not one of own, official"):
+        start_settings("zero")
+
+
 def test_arm_rest_pose_centres_the_reset_noise():
     """The arm starts within +-0.2 rad of ``arm_rest_pose`` (the elbow bent by 0.8 rad here), not of zero; the
     elbow bend lowers the palm."""
@@ -324,6 +372,8 @@ def test_reset_arm_noise_rejects_a_bad_unit_or_fraction():
         load_env_cfg(reset_arm_noise_unit="deg")
     with pytest.raises(ConfigError, match="reset_arm_noise 1.5 must be >= 0 and <= 1"):
         load_env_cfg(reset_arm_noise=1.5, reset_arm_noise_unit="range")
+    with pytest.raises(ConfigError, match="reset_hand_noise -0.1 must be >= 0 and <= 1"):
+        load_env_cfg(reset_hand_noise=-0.1)
 
 
 def test_same_seed_same_first_50_steps():

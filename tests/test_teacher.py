@@ -38,6 +38,10 @@ def test_training_writes_checkpoints_and_eval_json(trained):
     assert set(m["by_success_rule"]) == {"consecutive", "forced_lift"}
     assert m["by_success_rule"]["consecutive"] == {"success": m["success"], "fall": m["fall"]}
     assert set(m["by_success_rule"]["forced_lift"]["success"]) == {"allegro", "ability"}
+    # Scored from the run's own start and from the official code's (cfg/starts.yaml); the first is the headline.
+    assert m["start"] == "own" and set(m["by_start"]) == {"own", "official"}
+    assert m["by_start"]["own"] == m["by_success_rule"]
+    assert set(m["by_start"]["official"]["forced_lift"]["success"]) == {"allegro", "ability"}
     for key in ("command", "commit", "device", "date", "wall_s", "config"):
         assert key in record
     assert latest_checkpoint(root / "run").name == "model_1.pt"
@@ -179,6 +183,37 @@ def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
     assert forced["metrics"]["success_rule"] == "forced_lift" and set(forced["metrics"]["success"]) == {"leap"}
 
 
+def test_compact_model_scores_like_its_checkpoint_and_enters_the_manifest(trained, tmp_path):
+    """models/: the actor alone, linear layers in fp16, far smaller than the checkpoint; eval_cli scores it (the
+    official start here) and its actions match the checkpoint's to fp16 precision; the manifest names it."""
+    from crossdex.envs import GraspEnv, load_env_cfg
+    from crossdex.rl.eval_cli import main as eval_main, policy_from_checkpoint
+    from crossdex.rl.model_file import main as export_main
+
+    root, first = trained
+    ckpt = latest_checkpoint(root / "run")
+    entry = export_main(["--ckpt", str(ckpt), "--name", "teacher-box", "--result", str(first["result_path"]),
+                         "--models-dir", str(tmp_path)])
+    model = tmp_path / "teacher-box.pt"
+    assert model.stat().st_size < 0.3 * ckpt.stat().st_size
+    manifest = json.loads((tmp_path / "manifest.json").read_text())["models"]
+    assert [m["file"] for m in manifest] == ["teacher-box.pt"] and manifest[0]["sha256"] == entry["sha256"]
+    assert entry["iteration"] == 1 and entry["samples"] == 2 * 16 * 8 and entry["hands"] == ["allegro", "ability"]
+    assert entry["success"] == json.loads(first["result_path"].read_text())["metrics"]["success"]
+    small = load_checkpoint(model)
+    weights = [t for n, t in small["actor_state_dict"].items() if n.endswith("weight")]
+    assert weights and all(t.dtype == torch.float16 for t in weights)
+    env = GraspEnv(load_env_cfg(num_envs=4, hands=["allegro"], objects=["box"], allow_standin_retarget=True))
+    obs = env.get_observations()
+    full_actions = policy_from_checkpoint(load_checkpoint(ckpt), env, "cpu")(obs)
+    small_actions = policy_from_checkpoint(small, env, "cpu")(obs)
+    assert torch.allclose(full_actions, small_actions, atol=2e-2)
+    out = eval_main(["--ckpt", str(model), "--hands", "allegro", "--envs-per-hand", "4", "--episodes", "4",
+                     "--device", "cpu", "--allow-standin-retarget", "--start", "official", "--results-dir",
+                     str(tmp_path)])
+    assert out["metrics"]["start"] == "official" and set(out["metrics"]["success"]) == {"allegro"}
+
+
 class _FakeRunner:
     """Counts like rsl-rl's runner: learn(n) runs iterations current .. current + n - 1 and stays on the last."""
 
@@ -290,6 +325,19 @@ def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
     with pytest.raises(SystemExit):
         parse_args([*ARGS, "--recipe", "grasp-curiculum"])
     assert "unknown recipe 'grasp-curiculum'; valid: grasp-curriculum" in capsys.readouterr().err
+
+
+def test_start_official_replaces_the_recipes_start_and_yields_to_the_command_line(capsys):
+    from crossdex.rl.train_teacher import parse_args
+
+    args = parse_args([*ARGS, "--recipe", "grasp-curriculum", "--start", "official", "--env", "reset_hand_noise=0.1"])
+    assert args.env["arm_rest_pose"] == [0.0] * 6 and args.env["reset_arm_noise_unit"] == "range"
+    assert args.env["reset_hand_noise"] == 0.1 and args.env["arm_action"] == "cartesian"
+    assert args.start == "official" and args.eval_starts == ["own", "official"]
+    for flag in ("--start", "--eval-starts"):
+        with pytest.raises(SystemExit):
+            parse_args([*ARGS, flag, "zero"])
+        assert "start 'zero' is not one of own, official" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("name", ["grasp-curriculum", "grasp-curriculum-tall", "grasp-curriculum-tall-elliptic"])

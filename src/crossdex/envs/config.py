@@ -16,6 +16,9 @@ ACTION_MODES = ("eigengrasp", "raw")
 ARM_ACTIONS = ("absolute", "delta", "cartesian")
 SUCCESS_RULES = ("consecutive", "cumulative", "forced_lift")
 RESET_NOISE_UNITS = ("rad", "range")
+# the settings that make an episode's start distribution (cfg/starts.yaml names sets of them)
+START_KEYS = ("arm_rest_pose", "reset_arm_noise", "reset_arm_noise_unit", "reset_hand_noise")
+OWN_START = "own"  # a run's own start distribution, whatever its settings
 
 
 def check_success_rule(rule: str) -> None:
@@ -55,6 +58,7 @@ class GraspEnvCfg:
     arm_rest_pose: tuple[float, ...] = (0.0,) * 6
     reset_arm_noise: float = 0.2
     reset_arm_noise_unit: str = "rad"
+    reset_hand_noise: float = 0.0
     reset_object_xy_noise: float = 0.01
     mount_noise_std: float = 0.01
     friction_range: tuple[float, float] | None = None
@@ -82,6 +86,9 @@ class GraspEnvCfg:
                               "joint limits)")
         if not self.reset_arm_noise >= 0.0:
             raise ConfigError(f"reset_arm_noise {self.reset_arm_noise} must be >= 0 (rad)")
+        if not 0.0 <= self.reset_hand_noise <= 1.0:
+            raise ConfigError(f"reset_hand_noise {self.reset_hand_noise} must be >= 0 and <= 1 (a fraction of each "
+                              "hand joint's limits)")
         if not self.arm_ik_damping > 0.0:
             raise ConfigError(f"arm_ik_damping {self.arm_ik_damping} must be > 0 (without damping the least squares "
                               "are singular at the stretched rest pose)")
@@ -115,6 +122,25 @@ class GraspEnvCfg:
         if len(self.objects) > 1 and self.num_envs < len(self.hands) * len(self.objects):
             raise ConfigError(f"num_envs {self.num_envs} is smaller than hands x objects "
                               f"({len(self.hands)} x {len(self.objects)}): some object would get no world")
+
+
+def named_starts() -> dict[str, dict[str, object]]:
+    """The named start distributions of ``cfg/starts.yaml`` (each a mapping of :data:`START_KEYS`), plus
+    :data:`OWN_START`, which changes nothing."""
+    starts = read_yaml(CFG_DIR / "starts.yaml")
+    for name, keys in starts.items():
+        unknown = sorted(set(keys) - set(START_KEYS))
+        if unknown:
+            raise ConfigError(f"cfg/starts.yaml: start {name!r} sets {unknown}; valid keys: {', '.join(START_KEYS)}")
+    return {OWN_START: {}, **starts}
+
+
+def start_settings(name: str) -> dict[str, object]:
+    """The settings of the named start distribution ``name`` (``own``: none); an unknown name is a one-line
+    :class:`ConfigError` listing the valid ones."""
+    starts = named_starts()
+    check_choice("start", name, tuple(starts))
+    return starts[name]
 
 
 def load_env_cfg(**overrides: object) -> GraspEnvCfg:

@@ -43,7 +43,7 @@ except ImportError:  # pragma: no cover
 from crossdex.envs.actions import EigengraspActions, load_retargeter, scale_to_limits, unscale_from_limits
 from crossdex.envs.arm_control import joint_step, palm_jacobian, twist_scales
 from crossdex.envs.buffer_monitor import BufferMonitor
-from crossdex.envs.config import GraspEnvCfg
+from crossdex.envs.config import START_KEYS, GraspEnvCfg
 from crossdex.envs.episode_stats import EpisodeStats
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
@@ -113,7 +113,7 @@ class GraspEnv(VecEnv):
         self._twist_scale = twist_scales(cfg.arm_linear_scale, cfg.arm_angular_scale, self.device)
         if cfg.arm_action == "cartesian" and not all(g.arm_is_hinge for g in self.groups):
             raise ConfigError("arm_action cartesian needs hinge arm joints; the scene's arm has others")
-        self._reset_hand_q = [self._rest_hand_pose(g) for g in self.groups]
+        self._rest_hand_q = [self._rest_hand_pose(g) for g in self.groups]
         self.points = None  # (num_objects, 4096, 3) object-frame surface points
         if cfg.student_obs:
             self.points = torch.stack([object_point_cloud(o) for o in cfg.objects]).to(self.device)
@@ -138,12 +138,13 @@ class GraspEnv(VecEnv):
         # nominal start) and the hand's targets
         self._start_qpos, self._start_hand_targets = [], []
         self._arm_rest = torch.tensor(cfg.arm_rest_pose, dtype=torch.float32, device=dev)
+        self._start_key: tuple = ()  # which start_distribution is in force (part of a step graph's key)
         for i, g in enumerate(self.groups):
             q = torch.tensor(g.mjm.qpos0, dtype=torch.float32, device=dev)
-            q[g.hand_qadr] = self._reset_hand_q[i]
+            q[g.hand_qadr] = self._rest_hand_q[i]
             q[g.obj_qadr:g.obj_qadr + 7] = torch.cat([self._object_start, torch.tensor([1.0, 0, 0, 0], device=dev)])
             self._start_qpos.append(q.expand(g.num_envs, -1).contiguous())
-            self._start_hand_targets.append(self._reset_hand_q[i][g.driven_idx].expand(g.num_envs, -1).contiguous())
+            self._start_hand_targets.append(self._rest_hand_q[i][g.driven_idx].expand(g.num_envs, -1).contiguous())
         self.common_step = 0
         self.buffers = BufferMonitor(self.groups)
         # Share of resets that start from a captured grasp (cfg.start_state_fraction; evaluations set it to 0).
@@ -180,11 +181,23 @@ class GraspEnv(VecEnv):
 
     # ----------------------------------------------------------------------------------------- state
     def _rest_hand_pose(self, g: HandGroup) -> torch.Tensor:
-        q = torch.zeros(g.num_dof, device=self.device)
+        return self._coupled_hand_pose(g, torch.zeros(g.num_dof, device=self.device))
+
+    def _coupled_hand_pose(self, g: HandGroup, q: torch.Tensor) -> torch.Tensor:
+        """Hand joint positions ``q`` (..., num_dof) with every coupled joint set from its driver, within the limits."""
+        q = q.clone()
         index = {name: i for i, name in enumerate(g.info.hand_joints)}
         for c in g.hand.coupled_joints:
-            q[index[c.joint]] = c.multiplier * q[index[c.driver]] + c.offset
+            q[..., index[c.joint]] = c.multiplier * q[..., index[c.driver]] + c.offset
         return torch.minimum(torch.maximum(q, g.hand_lo), g.hand_hi)
+
+    def _reset_hand_q(self, i: int, g: HandGroup) -> torch.Tensor:
+        """(n, num_dof) hand starts of group ``i``: the rest pose plus ``reset_hand_noise`` x ([lower, upper] - rest),
+        uniform per joint (the official code's ``resetDofPosRandomInterval`` on the hand joints)."""
+        rest = self._rest_hand_q[i].expand(g.num_envs, -1)
+        u = torch.rand(g.num_envs, g.num_dof, device=self.device, generator=self.gen)
+        noisy = rest + self.cfg.reset_hand_noise * (g.hand_lo - rest + (g.hand_hi - g.hand_lo) * u)
+        return self._coupled_hand_pose(g, noisy)
 
     def _to_base(self, p: torch.Tensor) -> torch.Tensor:
         return quat_apply(self._base_quat_inv.expand(*p.shape[:-1], 4), p - self._base_pos)
@@ -336,7 +349,7 @@ class GraspEnv(VecEnv):
             if self.step_graph is None:
                 obs, reward, done, extras = self._step_on_device(resample)
             else:  # the Python-level choices of the step are part of its graph's key
-                key = (resample, self.success_rule, self.success_steps, self.start_state_fraction)
+                key = (resample, self.success_rule, self.success_steps, self.start_state_fraction, self._start_key)
                 obs, reward, done, extras = self.step_graph.run(key, lambda: self._step_on_device(resample))
         extras["log"].update(self.episode_stats.take(self.common_step))  # a host sync every log_every steps
         self._obs = obs
@@ -424,7 +437,12 @@ class GraspEnv(VecEnv):
             xy.add_(u[:, NUM_ARM:NUM_ARM + 2], alpha=2 * cfg.reset_object_xy_noise).sub_(cfg.reset_object_xy_noise)
             qvel = torch.zeros_like(g.qvel)
             offset = torch.randn(n, 3, device=self.device, generator=self.gen) * cfg.mount_noise_std
-            targets = torch.cat([arm, self._start_hand_targets[i]], dim=-1)
+            hand_targets = self._start_hand_targets[i]
+            if cfg.reset_hand_noise > 0.0:
+                hand = self._reset_hand_q(i, g)
+                qpos[:, g.hand_qadr] = hand
+                hand_targets = hand[:, g.driven_idx]
+            targets = torch.cat([arm, hand_targets], dim=-1)
             xy0, actions = xy, torch.zeros(n, self.num_actions, device=self.device)
             if self.start_states is not None and self.start_state_fraction > 0:
                 grasp = m & (u[:, -1] < self.start_state_fraction)
@@ -469,6 +487,22 @@ class GraspEnv(VecEnv):
         lo, hi = (g.arm_lo, g.arm_hi) if self.cfg.reset_arm_noise_unit == "range" else (-1.0, 1.0)
         q = self._arm_rest + self.cfg.reset_arm_noise * (lo + (hi - lo) * u)
         return torch.minimum(torch.maximum(q, g.arm_lo), g.arm_hi)
+
+    @contextmanager
+    def start_distribution(self, settings: dict[str, object]) -> Iterator["GraspEnv"]:
+        """Inside, resets draw the arm and hand from ``settings`` (keys of :data:`START_KEYS`, e.g. a named start of
+        cfg/starts.yaml) instead of the env's own; an empty mapping changes nothing."""
+        unknown = sorted(set(settings) - set(START_KEYS))
+        if unknown:
+            raise ConfigError(f"start settings {unknown} are not start keys; valid: {', '.join(START_KEYS)}")
+        saved = self.cfg, self._arm_rest, self._start_key
+        self.cfg = replace(self.cfg, **{k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()})
+        self._arm_rest = torch.tensor(self.cfg.arm_rest_pose, dtype=torch.float32, device=self.device)
+        self._start_key = tuple(sorted((k, str(v)) for k, v in settings.items()))
+        try:
+            yield self
+        finally:
+            self.cfg, self._arm_rest, self._start_key = saved
 
     @contextmanager
     def rest_pose_starts(self) -> Iterator["GraspEnv"]:

@@ -7,7 +7,8 @@ rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``stude
 (``tools/capture_start_states.py``; a diagnostic: can the policy lift what it already holds?) and writes a
 ``grasp_start_eval`` JSON, kept out of tables. ``--success-rule forced_lift`` scores with the official code's test
 instead of 30 lifted steps in a row (``make tables`` has a main table for each rule).
-``--env KEY=VALUE`` changes the checkpoint's env settings for this evaluation (e.g. ``arm_rest_pose=[0,0,0.8,0,0,0]``
+``--start official`` starts every episode from the official code's start distribution (cfg/starts.yaml) instead of
+the checkpoint's own. ``--env KEY=VALUE`` changes the checkpoint's env settings for this evaluation (e.g. ``arm_rest_pose=[0,0,0.8,0,0,0]``
 or ``friction_range=[0.5,1.5]``: how robust is the policy?); such results name the changes
 (``config.eval_env_overrides``) and are kept out of the tables too.
 """
@@ -21,7 +22,7 @@ from pathlib import Path
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.config import SUCCESS_RULES
+from crossdex.envs.config import OWN_START, SUCCESS_RULES, start_settings
 from crossdex.envs.start_states import bank_summary, start_stages_option
 from crossdex.errors import CrossDexError, run_command
 from crossdex.hands import resolve_hands
@@ -62,6 +63,9 @@ def main(argv: list[str] | None = None) -> dict:
                    help="consecutive: 30 lifted steps in a row (the paper's text, the default); forced_lift: from "
                         "the first lifted step the targets are frozen for 30 steps and the hand must still be near "
                         "the object (the official code's test); cumulative: 30 lifted steps in all")
+    p.add_argument("--start", default=OWN_START,
+                   help="episode start distribution: 'own' (the checkpoint's) or a name of cfg/starts.yaml "
+                        "('official': the official code's zero pose with 0.2 x joint range noise on arm and hand)")
     p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml settings that replace the checkpoint's for this evaluation, e.g. "
                         "arm_rest_pose=[0,0,0.8,0,0,0] (results kept out of the tables)")
@@ -69,6 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = p.parse_args(argv)
     try:
         stages = start_stages_option(args.start_stages, args.from_start_states)
+        start = start_settings(args.start)
         env_overrides = env_overrides_option(args.env, "--hands, --object, --envs-per-hand, --seed, "
                                                        "--from-start-states or --start-stages")
     except (ValueError, CrossDexError) as exc:
@@ -103,8 +108,9 @@ def main(argv: list[str] | None = None) -> dict:
             banks[hand] = {o: bank_summary(o, hand) for o in objects}
         policy = (student_policy_from_checkpoint(ckpt, args.device) if is_student
                   else policy_from_checkpoint(ckpt, env, args.device))
-        rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states,
-                                   success_rule=args.success_rule)
+        with env.start_distribution(start):
+            rates = evaluate_by_object(env, policy, args.episodes, 30, rest_pose=not args.from_start_states,
+                                       success_rule=args.success_rule)
         for obj, rate in rates[hand].items():
             per_object[obj][hand] = rate
         print(f"{hand}: success {[round(per_object[o][hand], 3) for o in objects]} on {objects}")
@@ -113,7 +119,8 @@ def main(argv: list[str] | None = None) -> dict:
     success = {h: sum(per_object[o][h] for o in objects) / len(objects)
                for h in hands if h not in skipped}
     common = {"iterations": int(ckpt["iter"]) + 1, "episodes_per_hand": args.episodes, "success": success,
-              "criterion_steps": 30, "success_rule": args.success_rule, "train_hands": saved["hands"],
+              "criterion_steps": 30, "success_rule": args.success_rule, "start": args.start,
+              "train_hands": saved["hands"],
               "not_evaluated": skipped, "checkpoint": str(args.ckpt), "run_id": checkpoint_run_id(ckpt)}
     config = {"ckpt": str(args.ckpt), "hands": args.hands, "envs_per_hand": args.envs_per_hand, "seed": args.seed,
               "from_start_states": args.from_start_states, **env_keys, "scene": scene_keys,

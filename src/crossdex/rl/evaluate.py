@@ -12,7 +12,7 @@ from typing import Callable
 import torch
 
 from crossdex.envs import GraspEnv
-from crossdex.envs.config import check_success_rule
+from crossdex.envs.config import check_success_rule, start_settings
 from crossdex.errors import ConfigError, CrossDexError
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
@@ -34,6 +34,17 @@ def parse_eval_rules(text: str) -> list[str]:
     for rule in rules:
         check_success_rule(rule)
     return rules
+
+
+def parse_eval_starts(text: str) -> list[str]:
+    """``"own,official"`` -> the checked list of start distributions (``own`` or a name of cfg/starts.yaml; a bad one
+    is a ConfigError naming the valid ones)."""
+    starts = [s.strip() for s in text.split(",") if s.strip()]
+    if not starts:
+        raise ConfigError(f"--eval-starts {text!r}: name at least one start distribution")
+    for start in starts:
+        start_settings(start)
+    return starts
 
 
 def check_evaluated(hands: list[str], skipped: dict[str, str], required: tuple[str, ...] = ()) -> None:

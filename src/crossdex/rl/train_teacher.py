@@ -21,6 +21,7 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs.config import OWN_START, start_settings
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.paths import REPO_ROOT
@@ -30,7 +31,7 @@ from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_
 from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_recipe, load_train_cfg
 from crossdex.rl.evaluate import (add_eval_rules_argument, check_evaluated, evaluate_outcomes,
-                                  parse_eval_rules)
+                                  parse_eval_rules, parse_eval_starts)
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
@@ -66,11 +67,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default: <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
     add_eval_rules_argument(p, "consecutive,forced_lift")
+    p.add_argument("--eval-starts", default=f"{OWN_START},official",
+                   help="start distributions of the final evaluation, comma-separated: 'own' (the run's) and the "
+                        "names of cfg/starts.yaml ('official': the official code's); the first is the headline")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--action-mode", default="eigengrasp", choices=["eigengrasp", "raw"],
                    help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
     p.add_argument("--recipe", default=None,
                    help="a training recipe of cfg/recipes/ (its env, scene and ppo overrides; the command line's win)")
+    p.add_argument("--start", default=OWN_START,
+                   help="the training episodes' start distribution: 'own' (cfg/env.yaml and the recipe) or a name "
+                        "of cfg/starts.yaml ('official': the official code's), over the recipe's, under --env")
     p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml overrides, e.g. action_moving_average=0.2 mass_range=[0.5,1.5]")
     p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
@@ -90,12 +97,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--resume and --init-from exclude each other: --resume continues the run folder's own checkpoint")
     try:
         args.eval_rules = parse_eval_rules(args.eval_rules)
+        args.eval_starts = parse_eval_starts(args.eval_starts)
         args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
         args.ppo = parse_overrides(args.ppo, "--ppo")
-        if args.recipe is not None:
-            recipe = load_recipe(args.recipe)
-            args.env, args.scene = {**recipe["env"], **args.env}, {**recipe["scene"], **args.scene}
-            args.ppo = {**recipe["ppo"], **args.ppo}
+        recipe = load_recipe(args.recipe) if args.recipe is not None else {"env": {}, "scene": {}, "ppo": {}}
+        args.env = {**recipe["env"], **start_settings(args.start), **args.env}
+        args.scene, args.ppo = {**recipe["scene"], **args.scene}, {**recipe["ppo"], **args.ppo}
         load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
     except ConfigError as exc:
         p.error(str(exc))  # one usage line, exit status 2
@@ -123,11 +130,11 @@ def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[s
 
 
 def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int, train_hands: list[str]
-                   ) -> tuple[dict[str, dict[str, dict[str, float]]], dict[str, str]]:
-    """Success and fall rate per success rule (``args.eval_rules``) and hand, 30-step criterion:
-    ``{rule: {"success": {hand: rate}, "fall": {hand: rate}}}``; a test hand whose env cannot be built (no retarget
-    net) is reported instead, a training hand that cannot be is an error."""
-    by_rule: dict[str, dict[str, dict[str, float]]] = {rule: {"success": {}, "fall": {}} for rule in args.eval_rules}
+                   ) -> tuple[dict[str, dict[str, dict[str, dict[str, float]]]], dict[str, str]]:
+    """Success and fall rate per start distribution (``args.eval_starts``), success rule (``args.eval_rules``) and
+    hand, 30-step criterion: ``{start: {rule: {"success": {hand: rate}, "fall": {hand: rate}}}}``; a test hand whose
+    env cannot be built (no retarget net) is reported instead, a training hand that cannot be is an error."""
+    by_start = {start: {rule: {"success": {}, "fall": {}} for rule in args.eval_rules} for start in args.eval_starts}
     skipped = {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
@@ -136,13 +143,16 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
             continue
-        for rule, rates in by_rule.items():
-            outcome = evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30, success_rule=rule)
-            for key, per_hand in rates.items():
-                per_hand[hand] = outcome[hand][key]
+        for start, by_rule in by_start.items():
+            with eval_env.start_distribution(start_settings(start)):
+                for rule, rates in by_rule.items():
+                    outcome = evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30,
+                                                success_rule=rule)
+                    for key, per_hand in rates.items():
+                        per_hand[hand] = outcome[hand][key]
         eval_env.close()
     check_evaluated(hands, skipped, required=tuple(train_hands))
-    return by_rule, skipped
+    return by_start, skipped
 
 
 def export_artifacts(args: argparse.Namespace, runner: CrossDexRunner, env: GraspEnv, run_dir: Path) -> dict[str, str]:
@@ -230,7 +240,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     # Ranks other than 0 get no log dir: rsl-rl gives them no writer, so they write no logs and no checkpoints.
     runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
     runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
-                            "recipe": args.recipe}
+                            "recipe": args.recipe, "start": args.start}
     if args.resume or args.init_from is not None:
         ckpt = resume_checkpoint(run_dir) if args.resume else args.init_from
         load_cfg = None if args.resume else {"actor": True, "critic": True, "iteration": True}
@@ -258,14 +268,16 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         return {"result_path": None, "metrics": {"iterations": iterations}, "run_dir": run_dir}
 
     policy = runner.get_inference_policy(device=args.device)
-    by_rule, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
-                                      args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
+    by_start, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
+                                       args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
+    by_rule = by_start[args.eval_starts[0]]
     first = by_rule[args.eval_rules[0]]
     success = first["success"]
     artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
     metrics = {"object": args.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
                "episodes_per_hand": args.eval_episodes, "success": success, "criterion_steps": 30,
                "success_rule": args.eval_rules[0], "fall": first["fall"], "by_success_rule": by_rule,
+               "start": args.eval_starts[0], "by_start": by_start,
                "train_hands": hands, "not_evaluated": skipped, "checkpoint": str(latest_checkpoint(run_dir)),
                "run_id": runner.run_id, "artifacts": artifacts}
     if info.is_distributed:
@@ -282,8 +294,9 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
                         out_dir=args.results_dir)
     if args.dump_rank_state is not None:
         dump_rank_state(args.dump_rank_state, info, runner, path)
-    for rule, r in by_rule.items():
-        print(f"success ({rule}): {r['success']}")
+    for start, rules in by_start.items():
+        for rule, r in rules.items():
+            print(f"success ({start} start, {rule}): {r['success']}")
     print(f"success: {success}\nresult: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": run_dir}
 
