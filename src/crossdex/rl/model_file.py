@@ -1,0 +1,103 @@
+"""Compact trained policies for ``models/``: a teacher's actor (weights in fp16, observation normaliser and action
+std in fp32), its iteration, run id and env settings, without critic or optimizer, a few MB instead of 45.
+
+Such a file is a checkpoint to every reader (``load_checkpoint``): ``make eval CKPT=models/...`` scores it, and
+distillation reads its actor as a teacher. ``models/manifest.json`` names each file with its sha256, the result
+JSON that scored it, its recipe, commit and samples (:func:`add_to_manifest`); ``python -m crossdex.rl.model_file``
+exports a checkpoint and registers it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from crossdex.errors import ConfigError, run_command
+from crossdex.paths import REPO_ROOT
+from crossdex.rl.checkpoint import atomic_save, checkpoint_run_id, load_checkpoint
+
+MODELS_DIR = REPO_ROOT / "models"
+FORMAT = "crossdex-actor-fp16"
+FP32_PARTS = ("obs_normalizer", "std", "log_std")  # kept at full precision: statistics and the action noise
+
+
+def _half(name: str, tensor: torch.Tensor) -> torch.Tensor:
+    keep = not tensor.is_floating_point() or any(part in name for part in FP32_PARTS)
+    return tensor.detach().cpu() if keep else tensor.detach().cpu().half()
+
+
+def compact_actor(ckpt_path: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """Write the actor of teacher checkpoint ``ckpt_path`` to ``out`` (atomically), linear layers in fp16."""
+    ckpt = load_checkpoint(ckpt_path)
+    if "actor_state_dict" not in ckpt:
+        raise ConfigError(f"{ckpt_path} holds no teacher actor (actor_state_dict); students are not exported yet")
+    actor = {name: _half(name, t) for name, t in ckpt["actor_state_dict"].items()}
+    return atomic_save({"iter": ckpt["iter"], "actor_state_dict": actor, "infos": ckpt.get("infos") or {},
+                        "run_id": checkpoint_run_id(ckpt), "format": FORMAT}, out)
+
+
+def sha256(path: str | os.PathLike) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _repo_path(path: str | os.PathLike) -> str:
+    """``path`` relative to the repository where it lies inside it, else absolute."""
+    path = Path(path).resolve()
+    return str(path.relative_to(REPO_ROOT)) if REPO_ROOT in path.parents else str(path)
+
+
+def add_to_manifest(model: Path, result: Path | None, models_dir: Path = MODELS_DIR) -> dict[str, Any]:
+    """Enter ``model`` (a file in ``models_dir``) into ``models_dir/manifest.json``, replacing an entry of the same
+    file: its size, sha256, run id, iteration, samples, recipe and commit (from the checkpoint's infos) and the
+    result JSON that scored it (its path relative to the repository, and the success it reports)."""
+    ckpt = load_checkpoint(model)
+    infos = ckpt.get("infos") or {}
+    entry: dict[str, Any] = {"file": model.name, "bytes": model.stat().st_size, "sha256": sha256(model),
+                             "format": ckpt.get("format"), "run_id": checkpoint_run_id(ckpt),
+                             "iteration": int(ckpt["iter"]), "samples": infos.get("samples"),
+                             "objects": (infos.get("env") or {}).get("objects"),
+                             "hands": (infos.get("env") or {}).get("hands"),
+                             "recipe": (infos.get("overrides") or {}).get("recipe"),
+                             "start": (infos.get("overrides") or {}).get("start")}
+    if result is not None:
+        record = json.loads(Path(result).read_text())
+        entry |= {"result": _repo_path(result), "result_device": record.get("device"),
+                  "commit": record.get("commit"), "success": record["metrics"].get("success"),
+                  "by_start": record["metrics"].get("by_start")}
+    path = models_dir / "manifest.json"
+    manifest = json.loads(path.read_text()) if path.exists() else {"models": []}
+    manifest["models"] = [m for m in manifest["models"] if m["file"] != model.name] + [entry]
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(manifest, indent=1) + "\n")
+    tmp.replace(path)
+    return entry
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--ckpt", type=Path, required=True, help="a teacher checkpoint (model_<iter>.pt, slim or full)")
+    p.add_argument("--name", required=True, help="file name in models/, e.g. teacher-025_mug (.pt is added)")
+    p.add_argument("--result", type=Path, default=None, help="the teacher_eval JSON that scored this checkpoint")
+    p.add_argument("--models-dir", type=Path, default=MODELS_DIR)
+    args = p.parse_args(argv)
+    if args.result is not None and not args.result.is_file():
+        p.error(f"--result {args.result}: no such file")
+    args.models_dir.mkdir(parents=True, exist_ok=True)
+    out = compact_actor(args.ckpt, args.models_dir / f"{args.name}.pt")
+    entry = add_to_manifest(out, args.result, args.models_dir)
+    print(f"{out}: {entry['bytes'] / 2**20:.1f} MiB, iteration {entry['iteration']}")
+    return entry
+
+
+if __name__ == "__main__":
+    run_command(main)
