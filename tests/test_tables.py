@@ -353,6 +353,8 @@ def test_headline_pools_each_ablation_objects_newest_gpu_recipe(tmp_path):
         metrics, config = _teacher("025_mug", {**train, "shadow": value, "leap": 0.5}, f"mug{seed}", seed=seed,
                                    **curriculum)
         official = {"by_success_rule": {"forced_lift": {"success": {**train, "shadow": 0.5, "leap": 0.1}}}}
+        if seed == 1:  # scored from the official start too
+            official["by_start"] = {"official": {"forced_lift": {"success": {**train, "shadow": 0.3}}}}
         _write(d, f"mug{seed}", "teacher_eval", metrics | official, config, date="2026-12-21T10:00:00+00:00")
     _write(d, "mug-old", "teacher_eval", *_teacher("025_mug", {h: 0.0 for h in train}, "old"),  # an older recipe
            date="2026-12-19T10:00:00+00:00")
@@ -367,6 +369,8 @@ def test_headline_pools_each_ablation_objects_newest_gpu_recipe(tmp_path):
     assert row["train avg"] == f"{(0.4 + 0.6 + 0.4 + 0.2) / 4:.3f} (1/5)" and row["unseen avg"] == "0.500* (1/5)"
     # the official test: the mug (0.425 over its hands) and the softball (1.0)
     assert row["train avg, official test"] == f"{(0.425 + 1.0) / 2:.3f} (2/5)"
+    # ... and from the official start: the one mug run scored so
+    assert row["train avg, official test and start"] == f"{(0.3 + 0.6 + 0.4 + 0.2) / 4:.3f} (1/5)"
     assert row["paper train / unseen"] == "0.892 / 0.482 (YCB-5)"
     assert row["recipe"] == "start states 0.5, arm_action cartesian"
     assert "seed 0/1" in row["protocol"] and "64 envs" not in row["protocol"]

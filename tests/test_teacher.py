@@ -31,6 +31,7 @@ def test_training_writes_checkpoints_and_eval_json(trained):
     assert record["kind"] == "teacher_eval"
     m = record["metrics"]
     assert m["iterations"] == 2 and m["samples"] == 2 * 16 * 8
+    assert m["throughput"]["iterations_timed"] == 2 and m["throughput"]["samples_per_s"] > 0
     assert set(m["success"]) == {"allegro", "ability"} and all(0.0 <= v <= 1.0 for v in m["success"].values())
     assert set(m["fall"]) == set(m["success"]) and all(m["success"][h] + m["fall"][h] <= 1.0 for h in m["fall"])
     assert m["criterion_steps"] == 30 and m["success_rule"] == "consecutive"

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from crossdex.config import read_yaml
+from crossdex.envs.config import OWN_START
 from crossdex.hands import test_hand_names, train_hand_names
 from crossdex.objects.catalog import OBJECT_SETS
 from crossdex.paths import CFG_DIR, REPO_ROOT
@@ -95,9 +96,16 @@ class Result:
         file itself."""
         return self.run_id or self.folder_run_id or self.checkpoint_folder or str(self.path)
 
-    def under_rule(self, rule: str) -> "Result | None":
+    def under_rule(self, rule: str, start: str | None = None) -> "Result | None":
         """This result as scored by success rule ``rule``: itself if that is its rule, a copy with the success and falls
-        of ``metrics.by_success_rule[rule]`` if it scored that rule too, else None."""
+        of ``metrics.by_success_rule[rule]`` if it scored that rule too, else None. ``start``: as scored from that
+        start distribution (``metrics.by_start[start]``, or the result itself where that is its ``metrics.start``);
+        None: from the result's own headline start."""
+        if start is not None and start != self.metrics.get("start", OWN_START):
+            scored = ((self.metrics.get("by_start") or {}).get(start) or {}).get(rule)
+            if not isinstance(scored, dict):
+                return None
+            return replace(self, metrics={**self.metrics, **scored, "success_rule": rule, "start": start})
         if self.metrics.get("success_rule", "consecutive") == rule:
             return self
         scored = (self.metrics.get("by_success_rule") or {}).get(rule)
@@ -411,7 +419,7 @@ class Tabulator:
     def __init__(self, results: Sequence[Result]):
         self.results = list(results)
         self.matched: set[int] = set()
-        self._views: dict[tuple[int, str], Result | None] = {}  # (id of a result, rule) -> it scored by that rule
+        self._views: dict[tuple[int, str, str | None], Result | None] = {}  # (id, rule, start) -> it scored so
         self.paper = paper_numbers()
         self.train, self.test = paper_order(train_hand_names()), paper_order(test_hand_names())
         self.recipes = run_recipes(self.results)
@@ -437,19 +445,20 @@ class Tabulator:
         groups = group_by(results, self.recipe)
         return sorted(groups.items(), key=lambda kv: self._recipe_rank[kv[0]])
 
-    def scored(self, r: Result, rule: str) -> Result | None:
-        """``r`` scored by ``rule`` (:meth:`Result.under_rule`), the same object on every call."""
-        key = (id(r), rule)
+    def scored(self, r: Result, rule: str, start: str | None = None) -> Result | None:
+        """``r`` scored by ``rule`` from ``start`` (:meth:`Result.under_rule`), the same object on every call."""
+        key = (id(r), rule, start)
         if key not in self._views:
-            self._views[key] = r.under_rule(rule)
+            self._views[key] = r.under_rule(rule, start)
         return self._views[key]
 
-    def select(self, kind: str, method: str | None = None, rule: str = "consecutive", **knobs: str) -> list[Result]:
+    def select(self, kind: str, method: str | None = None, rule: str = "consecutive", start: str | None = None,
+               **knobs: str) -> list[Result]:
         """Results of ``kind`` (and ``method``, with the method's default knobs except ``knobs``) scored by success rule
-        ``rule`` (one scoring protocol per table)."""
+        ``rule`` from start distribution ``start`` (None: each run's own; one scoring protocol per table)."""
         out = []
         for original in self.results:
-            r = self.scored(original, rule)
+            r = self.scored(original, rule, start)
             if r is None or r.kind != kind or (method is not None and r.method != method):
                 continue
             if r.config.get("eval_env_overrides"):  # evaluated in other settings than it was trained in
@@ -537,20 +546,23 @@ class Tabulator:
         newest setup, pooled, then the mean over objects, under both success rules, beside the paper."""
         ycb5 = OBJECT_SETS["ycb5"]
         cols = ["policy", "method", "objects", "train avg", "unseen avg", "train avg, official test",
-                "unseen avg, official test", "paper train / unseen", "recipe", "protocol"]
+                "unseen avg, official test", "train avg, official test and start", "unseen avg, official test and start",
+                "paper train / unseen", "recipe", "protocol"]
         t = Table("Headline: the paper's YCB-5 protocol", cols, notes=[
             f"State teachers: per object of YCB-5 ({', '.join(ycb5)}) the runs trained on a GPU under that object's "
             "newest recipe (all its seeds pooled, older recipes left to the main tables), then the mean over the "
             "objects that have one under the column's rule (\"(4/5)\": four of the five; `*`: a hand missing in some "
             "run). Vision students: the newest GPU-trained student setup "
             "(its objects, its recipe). First pair of columns: 30 lifted steps in a row (the paper's text); second "
-            "pair: the official code's test. Train avg: Shadow, Allegro, SVH, Ability; unseen avg: LEAP and Inspire, "
+            "pair: the official code's test, both from the run's own start; third pair: the official code's test from "
+            "its start distribution (cfg/starts.yaml: the zero pose, 0.2 x joint range noise), the paper's protocol "
+            "(runs evaluated so since 2026-12-24). Train avg: Shadow, Allegro, SVH, Ability; unseen avg: LEAP and Inspire, "
             "zero-shot. The per-hand values are in the main tables below."])
-        rules = ("consecutive", "forced_lift")
+        rules = (("consecutive", None), ("forced_lift", None), ("forced_lift", "official"))
         for policy, kind, paper in (("state teacher", "teacher_eval", "state"), ("vision student", "student_eval",
                                                                                  "student")):
             for method in method_names():
-                scored = {rule: [r for r in self.select(kind, method, rule) if "GPU" in self.trained_on.get(r.run, "")]
+                scored = {rule: [r for r in self.select(kind, method, *rule) if "GPU" in self.trained_on.get(r.run, "")]
                           for rule in rules}
                 either = [r for rule in rules for r in scored[rule]]
                 # one setup per object (teachers) or one in all (students), chosen over both rules' results

@@ -45,6 +45,7 @@ class CrossDexRunner(OnPolicyRunner):
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         self.saved_paths: list[str] = []  # checkpoints this process wrote
+        self.iteration_times: list[tuple[float, float]] = []  # (collect, update) seconds per trained iteration
         train_cfg = dict(train_cfg)
         # After each save only the newest this many model_<iter>.pt of the run folder are kept (0: all).
         self.keep_checkpoints = int(train_cfg.pop("keep_checkpoints", 0) or 0)
@@ -141,6 +142,19 @@ class CrossDexRunner(OnPolicyRunner):
             self.run_id = checkpoint_run_id(loaded) or self.run_id
         return loaded.get("infos")
 
+    def throughput(self) -> dict[str, float] | None:
+        """Median seconds per iteration spent collecting (env steps and policy inference) and updating, and the
+        samples per second of all ranks that gives, over the iterations :meth:`learn_until` ran (the first two,
+        compilation and warm-up, left out where there are more); None before any."""
+        times = self.iteration_times[2:] if len(self.iteration_times) > 4 else self.iteration_times
+        if not times:
+            return None
+        collect = sorted(c for c, _ in times)[len(times) // 2]
+        learn = sorted(u for _, u in times)[len(times) // 2]
+        return {"iterations_timed": len(times), "collect_s_per_iteration": round(collect, 4),
+                "update_s_per_iteration": round(learn, 4),
+                "samples_per_s": round(self.samples_per_iteration / (collect + learn), 1)}
+
     def samples_done(self, completed_iterations: int) -> int:
         """Environment samples (all ranks) collected by the end of ``completed_iterations`` iterations, counting
         the resumed checkpoint's own total."""
@@ -166,6 +180,8 @@ class CrossDexRunner(OnPolicyRunner):
             last = total_iterations
             if time_limit_s is not None:  # the iteration the time limit ends on, at the pace so far
                 last = min(last, start + int(time_limit_s / max(time.time() - t0, 1e-9) * (it + 1 - start)))
+            if "collect_time" in kwargs and "learn_time" in kwargs:
+                self.iteration_times.append((float(kwargs["collect_time"]), float(kwargs["learn_time"])))
             log(it=it, start_it=start, total_it=max(last, it + 1), **kwargs)
 
         self.logger.log = log_whole_run

@@ -275,6 +275,7 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     success = first["success"]
     artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
     metrics = {"object": args.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
+               "throughput": runner.throughput(),
                "episodes_per_hand": args.eval_episodes, "success": success, "criterion_steps": 30,
                "success_rule": args.eval_rules[0], "fall": first["fall"], "by_success_rule": by_rule,
                "start": args.eval_starts[0], "by_start": by_start,
