@@ -107,11 +107,16 @@ class Eigengrasp:
         return cls(e, lo, hi, mean, std)
 
 
-def load_grab_eigengrasp(k: int = 9) -> Eigengrasp:
-    """The CrossDex GRAB eigengrasps with ``k`` components (valid: 1, 3, 9, 18, 36, 45)."""
+def grab_eigengrasp_file(k: int = 9) -> Path:
+    """``reference_root()/eigengrasps/grab_pca_<k>.npz``, the GRAB eigengrasps with ``k`` components."""
     if k not in GRAB_KS or isinstance(k, bool):
         raise ConfigError(f"GRAB eigengrasp k={k!r} not available; valid: {', '.join(map(str, GRAB_KS))}")
-    return Eigengrasp.load(reference_root() / "eigengrasps" / f"grab_pca_{k}.npz")
+    return reference_root() / "eigengrasps" / f"grab_pca_{k}.npz"
+
+
+def load_grab_eigengrasp(k: int = 9) -> Eigengrasp:
+    """The CrossDex GRAB eigengrasps with ``k`` components (valid: 1, 3, 9, 18, 36, 45)."""
+    return Eigengrasp.load(grab_eigengrasp_file(k))
 
 
 def fit_pca(poses: torch.Tensor | np.ndarray, k: int) -> Eigengrasp:
