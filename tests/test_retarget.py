@@ -205,7 +205,10 @@ def test_tiny_network_learns(tmp_path, monkeypatch):
 
 
 def test_load_errors(tmp_path, monkeypatch):
+    from crossdex.retarget import network
+
     monkeypatch.setenv("CROSSDEX_CACHE", str(tmp_path))
+    monkeypatch.setattr(network, "MODELS_DIR", tmp_path / "models")  # no shipped nets either
     with pytest.raises(AssetError, match="net-k9-dexpilot.pt"):
         load_retarget_net("shadow")
     bad = tmp_path / "retarget" / "shadow" / "net-k9-dexpilot.pt"

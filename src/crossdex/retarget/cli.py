@@ -3,9 +3,14 @@
     python -m crossdex.retarget.cli --hand shadow [--k 9] [--objective dexpilot|vector|position]
                                     [--samples 50000] [--epochs 200] [--workers 1]
 
+    python -m crossdex.retarget.cli --publish --hand all [--k 9] [--objective dexpilot]
+
 ``--hand`` takes a name, a comma-separated list, ``train``, ``test`` or ``all``. Writes
-``net-k<k>-<objective>.pt`` (state dict) and ``.json`` (card) to ``cache_dir("retarget", hand)``, and a
-``retarget_train`` result JSON (labelling speed, held-out error) to docs/results/.
+``net-k<k>-<objective>.pt`` (state dict) and ``.json`` (card, with ``inputs_sha256``: the fingerprint of the hand's
+YAML, URDFs, eigengrasp file, k and objective) to ``cache_dir("retarget", hand)``, and a ``retarget_train`` result
+JSON (labelling speed, held-out error) to docs/results/. ``--publish`` trains nothing: it copies the cache's nets to
+``models/retarget/<hand>/`` and enters them in ``models/manifest.json`` (``crossdex.retarget.publish``), refusing a
+net built from other inputs than the current ones.
 """
 
 from __future__ import annotations
@@ -42,6 +47,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no-cache", action="store_true", help="relabel even if a cached data set exists")
     p.add_argument("--results-dir", type=Path, default=None, help="where the retarget_train JSON goes (docs/results)")
     p.add_argument("--no-result", action="store_true", help="write no result JSON")
+    p.add_argument("--publish", action="store_true",
+                   help="train nothing: ship the cache's nets in models/retarget (and models/manifest.json)")
+    p.add_argument("--models-dir", type=Path, default=None, help="where --publish writes (models/)")
     return p.parse_args(argv)
 
 
@@ -50,8 +58,19 @@ RESULT_KEYS = ("samples", "label_seconds", "label_poses_per_s", "labels_from_cac
                "fingertip_err_mm", "fingertip_err_mm_p95", "best_epoch", "val_samples", "wall_seconds")
 
 
+def publish_nets(args: argparse.Namespace) -> list[dict]:
+    from crossdex.retarget.publish import publish
+
+    entries = publish(resolve_hands(args.hand), args.k, args.objective, args.models_dir)
+    for e in entries:
+        err = "?" if e["fingertip_err_mm"] is None else f"{e['fingertip_err_mm']:.1f}"
+        print(f"[{e['hand']}] shipped {e['file']} ({e['bytes'] / 2**20:.1f} MiB, {e['samples']} labels, "
+              f"fingertip error {err} mm, inputs {e['inputs_sha256'][:12]})", flush=True)
+    return entries
+
+
 def run(args: argparse.Namespace) -> list[dict]:
-    from crossdex.retarget.network import save_retarget_net, train_retarget_net
+    from crossdex.retarget.network import net_inputs, save_retarget_net, train_retarget_net
 
     torch.set_num_threads(max(1, args.threads))
     hands = resolve_hands(args.hand)
@@ -60,10 +79,13 @@ def run(args: argparse.Namespace) -> list[dict]:
         from crossdex.errors import UnknownNameError
 
         raise UnknownNameError("retargeting objective", args.objective, OBJECTIVES)
+    if args.publish:
+        return publish_nets(args)
     cfg = OptimizerCfg(solver=args.solver)
     cards = []
     for hand in hands:
         t0 = time.perf_counter()
+        inputs = net_inputs(hand, args.k, args.objective)  # read before labelling: what this net is built from
         print(f"[{hand}] labelling {args.samples} poses (k={args.k}, {args.objective}, {args.solver})", flush=True)
 
         def progress(done: int, total: int, sec: float, hand: str = hand) -> None:
@@ -100,6 +122,7 @@ def run(args: argparse.Namespace) -> list[dict]:
             "mean_optimizer_cost": float(data.cost.mean()),
         }
         card["workers"] = args.workers
+        card["inputs"] = inputs  # save_retarget_net adds their fingerprint, inputs_sha256
         wpath, cpath = save_retarget_net(net, card, hand, args.k, args.objective)
         if not args.no_result:
             result = write_result("retarget_train", f"{hand}-k{args.k}-{args.objective}",

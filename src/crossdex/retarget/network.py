@@ -6,14 +6,20 @@ simulator drives the actuated joints (the coupled ones follow by their equality 
 :func:`fingertip_error_mm` therefore scores the actuated outputs with the couplings applied.
 Trained with MSE and Adam (lr 1e-3, batch 256, 200 epochs), keeping the best validation epoch.
 
-Files: ``cache_dir("retarget", hand)/net-k<k>-<objective>.pt`` (``state_dict``) and ``.json`` (card).
+Files: ``cache_dir("retarget", hand)/net-k<k>-<objective>.pt`` (``state_dict``) and ``.json`` (card), written by
+``crossdex.retarget.cli``; the repository ships nets in ``models/retarget/<hand>/`` (``--publish``). Every card
+records the sha256 of the net's inputs (:func:`net_inputs`: the hand's YAML, its URDFs, the eigengrasp file, k and
+the objective); :func:`find_retarget_net` picks the file :func:`load_retarget_net` reads: the locally built net,
+else the shipped one, and never one whose card records other inputs than the current ones.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -21,9 +27,10 @@ import torch
 from torch import nn
 
 from crossdex.errors import AssetError
-from crossdex.hands import load_hand
+from crossdex.hands import load_hand, registry
+from crossdex.human.eigengrasp import grab_eigengrasp_file
 from crossdex.human.skeleton import PoseShapeError
-from crossdex.paths import cache_dir
+from crossdex.paths import REPO_ROOT, asset_root, cache_dir
 from crossdex.retarget.dataset import RetargetData, check_k
 from crossdex.retarget.objectives import OBJECTIVES, make_objective
 
@@ -47,10 +54,129 @@ class RetargetNet(nn.Module):
         return self.net(pose45)
 
 
+MODELS_DIR = REPO_ROOT / "models"  # shipped nets: MODELS_DIR/retarget/<hand>/net-k<k>-<objective>.pt and .json
+
+
 def net_paths(hand: str, k: int = 9, objective: str = "dexpilot") -> tuple[Path, Path]:
-    """(weights, card) paths of a trained network."""
+    """(weights, card) paths of a network built here: the build cache, where ``crossdex.retarget.cli`` writes."""
     d = cache_dir("retarget", hand)
     return d / f"net-k{k}-{objective}.pt", d / f"net-k{k}-{objective}.json"
+
+
+def shipped_paths(hand: str, k: int = 9, objective: str = "dexpilot",
+                  models_dir: Path | None = None) -> tuple[Path, Path]:
+    """(weights, card) paths of the network shipped with the repository (``models/retarget/<hand>/``)."""
+    d = (MODELS_DIR if models_dir is None else Path(models_dir)) / "retarget" / hand
+    return d / f"net-k{k}-{objective}.pt", d / f"net-k{k}-{objective}.json"
+
+
+def _file_sha256(path: Path, what: str) -> str:
+    try:
+        with open(path, "rb") as f:
+            return hashlib.file_digest(f, "sha256").hexdigest()
+    except OSError as exc:
+        raise AssetError(f"{what} {path} cannot be read ({exc.strerror or exc}): an input of the retarget net") from exc
+
+
+def net_inputs(hand: str, k: int = 9, objective: str = "dexpilot") -> dict[str, str]:
+    """What a trained network of ``hand`` depends on, input -> sha256: the hand's YAML text (cfg/hands), its arm+hand
+    and hand URDFs (``urdf``, ``hand_urdf``, relative to the asset root), the GRAB eigengrasp file of ``k``
+    (relative to the reference root); then ``k`` and ``objective`` themselves."""
+    cfg = load_hand(hand)
+    yaml = registry.HANDS_DIR / f"{hand}.yaml"
+    inputs = {f"cfg/hands/{hand}.yaml": hashlib.sha256(yaml.read_text().encode()).hexdigest()}
+    for rel in dict.fromkeys((cfg.urdf, cfg.hand_urdf)):
+        inputs[rel] = _file_sha256(asset_root() / rel, "URDF")
+    eigen = grab_eigengrasp_file(k)
+    inputs[f"eigengrasps/{eigen.name}"] = _file_sha256(eigen, "eigengrasp file")
+    return inputs | {"k": str(k), "objective": objective}
+
+
+def inputs_fingerprint(inputs: dict[str, str]) -> str:
+    """The sha256 of :func:`net_inputs` (a card's ``inputs_sha256``)."""
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+
+
+def changed_inputs(card: dict, inputs: dict[str, str]) -> list[str]:
+    """The inputs that differ between a card's ``inputs`` and ``inputs``; all of them if the card lists none."""
+    recorded = card.get("inputs")
+    if not isinstance(recorded, dict):
+        return list(inputs)
+    return [name for name in dict.fromkeys([*inputs, *recorded]) if recorded.get(name) != inputs.get(name)]
+
+
+@dataclass(frozen=True)
+class NetChoice:
+    """Which network file :func:`load_retarget_net` reads, and why (``weights`` None: no usable one)."""
+
+    weights: Path | None
+    source: str  # "cache" (built here), "shipped" (models/retarget) or "none"
+    reason: str  # one line
+    stale: tuple[str, ...] = ()  # inputs that changed since a skipped net was built
+
+
+def _read_card(path: Path) -> dict | None:
+    try:
+        card = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return card if isinstance(card, dict) else None
+
+
+def _display(path: Path) -> str:
+    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+
+
+def find_retarget_net(hand: str, k: int = 9, objective: str = "dexpilot") -> NetChoice:
+    """The network of ``hand`` to use: the build cache's (a locally built one) unless its card records other inputs
+    than the current ones (:func:`net_inputs`), else the shipped one if its card's ``inputs_sha256`` is the
+    current inputs' fingerprint. A cache card without ``inputs_sha256`` (older builds) is trusted."""
+    load_hand(hand)  # UnknownNameError for unknown hands
+    current: dict[str, str] = {}
+
+    def fingerprint() -> str:
+        if not current:
+            current.update(net_inputs(hand, k, objective))
+        return inputs_fingerprint(current)
+
+    notes, stale = [], []
+    weights, card_path = net_paths(hand, k, objective)
+    if weights.is_file():
+        card = _read_card(card_path) or {}
+        if "inputs_sha256" not in card:
+            return NetChoice(weights, "cache", f"built here ({_display(weights)}; its card records no inputs)")
+        if card["inputs_sha256"] == fingerprint():
+            return NetChoice(weights, "cache", f"built here from the current inputs ({_display(weights)})")
+        stale += changed_inputs(card, current)
+        notes.append(f"{_display(weights)} was built before {', '.join(stale)} changed")
+    else:
+        notes.append(f"{_display(weights)} not found")
+    weights, card_path = shipped_paths(hand, k, objective)
+    if not weights.is_file():
+        notes.append(f"none shipped ({_display(weights)})")
+        return NetChoice(None, "none", "; ".join(notes), tuple(dict.fromkeys(stale)))
+    card = _read_card(card_path)
+    if card is None:
+        notes.append(f"the shipped net's card {_display(card_path)} is missing or unreadable")
+    elif card.get("inputs_sha256") == fingerprint():
+        return NetChoice(weights, "shipped", f"shipped, built from the current inputs ({_display(weights)})")
+    else:
+        changed = changed_inputs(card, current)
+        stale += changed
+        notes.append(f"the shipped {_display(weights)} is stale: its inputs changed ({', '.join(changed)})")
+    return NetChoice(None, "none", "; ".join(notes), tuple(dict.fromkeys(stale)))
+
+
+def rebuild_hint(hands: list[str], k: int = 9, objective: str = "dexpilot", publish: bool = False) -> str:
+    """How to build the networks of ``hands`` (and, ``publish``, to ship them again), with a rough time."""
+    names = ",".join(hands)
+    opts = "" if (k, objective) == (9, "dexpilot") else f" --k {k} --objective {objective}"
+    cli = f"python -m crossdex.retarget.cli --hand {names}{opts}"
+    total = f", {2 * len(hands)}-{3 * len(hands)} min in all" if len(hands) > 1 else ""
+    hint = (f"build {'it' if len(hands) == 1 else 'them'} with `{f'make retarget HAND={names}' if not opts else cli}` "
+            f"(50,000 labels per hand) or, in about 2-3 min per hand on 2 CPU cores{total}, "
+            f"`{cli} --samples 10000 --workers 2`")
+    return hint + (f", then ship {'it' if len(hands) == 1 else 'them'} with `{cli} --publish`" if publish else "")
 
 
 def fingertip_error_mm(hand: str, q_pred: torch.Tensor, q_ref: torch.Tensor) -> torch.Tensor:
@@ -135,27 +261,31 @@ def train_retarget_net(data: RetargetData, epochs: int = 200, batch: int = 256, 
 
 def save_retarget_net(net: RetargetNet, card: dict, hand: str, k: int = 9,
                       objective: str = "dexpilot") -> tuple[Path, Path]:
-    """Write the state dict and the JSON card; returns their paths."""
+    """Write the state dict and the JSON card (with ``inputs`` and ``inputs_sha256``, taken from ``card`` when it
+    has them, else from the current inputs) to the build cache; returns their paths."""
     wpath, cpath = net_paths(hand, k, objective)
     torch.save(net.state_dict(), wpath)
+    inputs = card.get("inputs") or net_inputs(hand, k, objective)  # what it was built from (the CLI reads it first)
     card = {**card, "hand": hand, "k": k, "objective": objective, "n_out": net.n_out, "hidden": net.hidden,
-            "joints": list(load_hand(hand).joints), "weights": wpath.name}
+            "joints": list(load_hand(hand).joints), "weights": wpath.name,
+            "inputs": inputs, "inputs_sha256": inputs_fingerprint(inputs)}
     cpath.write_text(json.dumps(card, indent=2) + "\n")
     return wpath, cpath
 
 
 def load_retarget_net(hand: str, k: int = 9, objective: str = "dexpilot",
                       device: str | torch.device = "cpu") -> RetargetNet:
-    """The trained network of ``hand`` in eval mode; a missing or corrupt file raises :class:`AssetError`."""
+    """The trained network of ``hand`` in eval mode, from the file :func:`find_retarget_net` picks; no usable file
+    (missing, or built from other inputs) or a corrupt one raises :class:`AssetError` saying how to rebuild it."""
     cfg = load_hand(hand)  # UnknownNameError for unknown hands
     check_k(k)
     if objective not in OBJECTIVES:
         make_objective(objective, 5)
-    wpath, _ = net_paths(hand, k, objective)
-    hint = (f"run `make retarget HAND={hand}` "
-            f"(python -m crossdex.retarget.cli --hand {hand} --k {k} --objective {objective})")
-    if not wpath.is_file():
-        raise AssetError(f"retarget network {wpath} not found; {hint}")
+    choice = find_retarget_net(hand, k, objective)
+    hint = rebuild_hint([hand], k, objective, publish=bool(choice.stale))
+    if choice.weights is None:
+        raise AssetError(f"no usable retarget network for {hand} (k={k}, {objective}): {choice.reason}; {hint}")
+    wpath = choice.weights
     try:
         state = torch.load(wpath, map_location="cpu", weights_only=True)
         net = RetargetNet(cfg.num_dof)

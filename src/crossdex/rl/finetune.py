@@ -149,20 +149,22 @@ def resolve_objects_arg(spec: str | None, saved_env: dict | None) -> list[str]:
 
 
 def ensure_retarget_net(hand: str, settings: dict[str, Any], allow_standin: bool) -> None:
-    """Train ``hand``'s retarget network (``crossdex.retarget.cli``) if eigengrasp actions need it and it is missing."""
+    """Train ``hand``'s retarget network (``crossdex.retarget.cli``) if eigengrasp actions need it and none is usable
+    (none built here, none shipped in models/retarget, or only ones built from other inputs)."""
     if allow_standin or settings.get("action_mode", "eigengrasp") != "eigengrasp":
         return
     from crossdex.retarget import cli as retarget_cli
-    from crossdex.retarget.network import net_paths
+    from crossdex.retarget.network import find_retarget_net
 
     defaults = load_env_cfg()
     k = int(settings.get("num_eigengrasps", defaults.num_eigengrasps))
     objective = str(settings.get("retarget_objective", defaults.retarget_objective))
-    if net_paths(hand, k, objective)[0].is_file():
+    choice = find_retarget_net(hand, k, objective)
+    if choice.weights is not None:
         return
-    print(f"no retarget network for {hand} (k={k}, {objective}): training it first", flush=True)
+    print(f"no usable retarget network for {hand} (k={k}, {objective}: {choice.reason}): training it first", flush=True)
     rc = retarget_cli.main(["--hand", hand, "--k", str(k), "--objective", objective])
-    if rc != 0 or not net_paths(hand, k, objective)[0].is_file():
+    if rc != 0 or find_retarget_net(hand, k, objective).weights is None:
         raise CrossDexError(f"training the retarget network of {hand} failed (exit {rc}); "
                             f"run `make retarget HAND={hand}` and see its output")
 
