@@ -9,6 +9,7 @@ joint targets directly, padded to the largest hand; each hand reads its first ``
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable
 from typing import Callable
 
 import torch
@@ -50,17 +51,36 @@ class StandInRetarget(torch.nn.Module):
         return self.lo + (self.hi - self.lo) * closure
 
 
+def require_retarget_nets(hands: Iterable[str], k: int, objective: str, allow_standin: bool = False) -> None:
+    """One :class:`CrossDexError` naming every hand of ``hands`` without a usable retarget network (none built here,
+    none shipped, or only ones built from other inputs; ``crossdex.retarget.network.find_retarget_net``), with the
+    command that builds them all and a rough time. Nothing to check with ``allow_standin``."""
+    if allow_standin:
+        return
+    from crossdex.retarget.network import find_retarget_net, rebuild_hint
+
+    hands = list(dict.fromkeys(hands))
+    missing = {h: c for h in hands if (c := find_retarget_net(h, k, objective)).weights is None}
+    if missing:
+        names = ", ".join(missing)
+        why = "; ".join(f"{h}: {c.reason}" for h, c in missing.items())
+        raise CrossDexError(f"no usable retarget network (k={k}, {objective}) for {len(missing)} of {len(hands)} "
+                            f"hands: {names}; {rebuild_hint(list(missing), k, objective)} "
+                            f"(or set allow_standin_retarget in tests) [{why}]")
+
+
 def load_retargeter(hand: HandCfg, k: int, objective: str, lo: torch.Tensor, hi: torch.Tensor,
                     device: torch.device, allow_standin: bool) -> RetargetFn:
-    """The trained retarget network of ``hand`` (cache/retarget/<hand>), or the stand-in if allowed."""
+    """The trained retarget network of ``hand`` (built here, or shipped in models/retarget), or the stand-in if
+    allowed. An env of several hands calls :func:`require_retarget_nets` first, so one error names every hand."""
     try:
         from crossdex.retarget.network import load_retarget_net
 
         net = load_retarget_net(hand.name, k=k, objective=objective, device=device)
     except (CrossDexError, ImportError, FileNotFoundError) as exc:
         if not allow_standin:
-            raise CrossDexError(f"no retarget network for hand {hand.name!r} (k={k}, {objective}): {exc}; "
-                                f"run `make retarget HAND={hand.name}` or set allow_standin_retarget") from exc
+            msg = str(exc) if isinstance(exc, CrossDexError) else f"hand {hand.name!r} (k={k}, {objective}): {exc}"
+            raise CrossDexError(f"{msg} (or set allow_standin_retarget in tests)") from exc
         log.warning("hand %s: no retarget network (%s); using the linear stand-in", hand.name, exc)
         return StandInRetarget(lo, hi).to(device)
     net.eval()
