@@ -199,7 +199,9 @@ def test_compact_model_scores_like_its_checkpoint_and_enters_the_manifest(traine
     assert model.stat().st_size < 0.3 * ckpt.stat().st_size
     manifest = json.loads((tmp_path / "manifest.json").read_text())["models"]
     assert [m["file"] for m in manifest] == ["teacher-box.pt"] and manifest[0]["sha256"] == entry["sha256"]
-    assert entry["iteration"] == 1 and entry["samples"] == 2 * 16 * 8 and entry["hands"] == ["allegro", "ability"]
+    full = load_checkpoint(ckpt)  # the fixture's newest checkpoint (other tests may have trained it on)
+    assert entry["iteration"] == full["iter"] and entry["samples"] == full["infos"]["samples"]
+    assert entry["hands"] == ["allegro", "ability"]
     assert entry["success"] == json.loads(first["result_path"].read_text())["metrics"]["success"]
     small = load_checkpoint(model)
     weights = [t for n, t in small["actor_state_dict"].items() if n.endswith("weight")]

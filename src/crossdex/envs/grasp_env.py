@@ -40,7 +40,8 @@ try:  # rsl-rl's contract; the env works without rsl-rl installed too
 except ImportError:  # pragma: no cover
     VecEnv = object  # type: ignore[misc,assignment]
 
-from crossdex.envs.actions import EigengraspActions, load_retargeter, scale_to_limits, unscale_from_limits
+from crossdex.envs.actions import (EigengraspActions, load_retargeter, require_retarget_nets, scale_to_limits,
+                                   unscale_from_limits)
 from crossdex.envs.arm_control import joint_step, palm_jacobian, twist_scales
 from crossdex.envs.buffer_monitor import BufferMonitor
 from crossdex.envs.config import START_KEYS, GraspEnvCfg
@@ -75,6 +76,8 @@ class GraspEnv(VecEnv):
         self.success_steps = cfg.success_steps
         self.success_rule = cfg.success_rule  # evaluations set both (crossdex.rl.evaluate)
         self.hands = [load_hand(h) for h in cfg.hands]
+        if cfg.action_mode == "eigengrasp":  # every hand without a usable retarget net in one error, before compiling
+            require_retarget_nets(cfg.hands, cfg.num_eigengrasps, cfg.retarget_objective, cfg.allow_standin_retarget)
         counts = split_envs(cfg.num_envs, len(self.hands))
         self.slices = [slice(sum(counts[:i]), sum(counts[: i + 1])) for i in range(len(counts))]
         self.groups = [HandGroup(h, cfg.objects, n, self.scene, cfg.device, cfg.object_scales or (1.0,),

@@ -76,7 +76,7 @@ def add_to_manifest(model: Path, result: Path | None, models_dir: Path = MODELS_
                   "by_start": record["metrics"].get("by_start")}
     path = models_dir / "manifest.json"
     manifest = json.loads(path.read_text()) if path.exists() else {"models": []}
-    manifest["models"] = [m for m in manifest["models"] if m["file"] != model.name] + [entry]
+    manifest["models"] = [m for m in manifest.get("models", []) if m["file"] != model.name] + [entry]
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(manifest, indent=1) + "\n")
     tmp.replace(path)
