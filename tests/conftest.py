@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import functools
+import importlib.util
+from pathlib import Path
+from types import ModuleType
 
 import crossdex  # noqa: F401  (first: it picks MuJoCo's headless GL backend before mujoco is imported)
 import mujoco
@@ -12,6 +15,15 @@ from crossdex.hands import hand_names
 from crossdex.scene.builder import SceneInfo, build_scene_spec
 
 ALL_HANDS = hand_names()
+TOOLS = Path(__file__).resolve().parents[1] / "tools"
+
+
+def load_tool(name: str) -> ModuleType:
+    """The script ``tools/<name>.py`` imported as a module (its ``main(argv)`` is then callable in-process)."""
+    spec = importlib.util.spec_from_file_location(name, TOOLS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 @functools.cache

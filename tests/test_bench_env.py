@@ -3,27 +3,18 @@ the CPU, no timing asserted); the physics phase timer flattens MuJoCo Warp's tra
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
+from conftest import load_tool
 
 from crossdex.errors import ConfigError
 from crossdex.sim.phase_timing import flatten_trace, phase_times
 
-TOOL = Path(__file__).resolve().parents[1] / "tools" / "bench_env.py"
-
-
-def _tool():
-    spec = importlib.util.spec_from_file_location("bench_env", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_bench_env_reports_contacts_and_a_breakdown(tmp_path):
-    paths = _tool().main(["--device", "cpu", "--envs", "8", "--hands", "allegro,ability", "--steps", "2",
+    paths = load_tool("bench_env").main(["--device", "cpu", "--envs", "8", "--hands", "allegro,ability", "--steps", "2",
                           "--warmup", "1", "--breakdown", "--results-dir", str(tmp_path)])
     record = json.loads(paths[0].read_text())
     m = record["metrics"]

@@ -2,25 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
-
-TOOL = Path(__file__).resolve().parents[1] / "tools" / "bench_student.py"
-
-
-def _tool():
-    spec = importlib.util.spec_from_file_location("bench_student", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from conftest import load_tool
 
 
 def test_bench_student_writes_one_row_per_variant(tmp_path):
-    out = _tool().main(["--device", "cpu", "--batch", "4", "--steps", "1", "--points", "16", "--envs", "16",
-                        "--results-dir", str(tmp_path)])
+    out = load_tool("bench_student").main(["--device", "cpu", "--batch", "4", "--steps", "1", "--points", "16",
+                                           "--envs", "16", "--results-dir", str(tmp_path)])
     record = json.loads(out["result_path"].read_text())
     assert record["kind"] == "student_bench" and record["device"] == "cpu"
     rows = record["metrics"]["variants"]
@@ -31,5 +21,5 @@ def test_bench_student_writes_one_row_per_variant(tmp_path):
 
 def test_bench_student_refuses_an_unknown_layout(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        _tool().main(["--device", "cpu", "--layouts", "per_point,pointnet2", "--results-dir", str(tmp_path)])
+        load_tool("bench_student").main(["--device", "cpu", "--layouts", "per_point,pointnet2", "--results-dir", str(tmp_path)])
     assert "'pointnet2' is not one of per_point, pool_first" in capsys.readouterr().err

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+from conftest import load_tool
 
 from crossdex.paths import REPO_ROOT
 from crossdex.tables import NOT_RUN, build_tables, load_results
@@ -261,9 +261,7 @@ def test_other_kinds_and_unreadable_files_are_listed(tables):
 
 
 def test_make_tables_tool_writes_markdown(tables, tmp_path):
-    spec = importlib.util.spec_from_file_location("make_tables", REPO_ROOT / "tools" / "make_tables.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool("make_tables")
     out = tmp_path / "docs" / "results.md"
     assert tool.main(["--results", str(tables[1]), "--out", str(out)]) == 0
     text = out.read_text()

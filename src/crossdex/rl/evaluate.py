@@ -26,25 +26,26 @@ def add_eval_rules_argument(parser: argparse.ArgumentParser, default: str = "con
                              "kept in metrics.by_success_rule")
 
 
+def _checked_list(text: str, option: str, what: str, check: Callable[[str], object]) -> list[str]:
+    """``"a,b"`` -> ``["a", "b"]``, each passed through ``check`` (which raises ConfigError for a bad one); an empty
+    list is a ConfigError naming ``option``."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise ConfigError(f"{option} {text!r}: name at least one {what}")
+    for item in items:
+        check(item)
+    return items
+
+
 def parse_eval_rules(text: str) -> list[str]:
     """``"consecutive,forced_lift"`` -> the checked list of rules (a bad one is a ConfigError naming the valid ones)."""
-    rules = [r.strip() for r in text.split(",") if r.strip()]
-    if not rules:
-        raise ConfigError(f"--eval-rules {text!r}: name at least one success rule")
-    for rule in rules:
-        check_success_rule(rule)
-    return rules
+    return _checked_list(text, "--eval-rules", "success rule", check_success_rule)
 
 
 def parse_eval_starts(text: str) -> list[str]:
     """``"own,official"`` -> the checked list of start distributions (``own`` or a name of cfg/starts.yaml; a bad one
     is a ConfigError naming the valid ones)."""
-    starts = [s.strip() for s in text.split(",") if s.strip()]
-    if not starts:
-        raise ConfigError(f"--eval-starts {text!r}: name at least one start distribution")
-    for start in starts:
-        start_settings(start)
-    return starts
+    return _checked_list(text, "--eval-starts", "start distribution", start_settings)
 
 
 def check_evaluated(hands: list[str], skipped: dict[str, str], required: tuple[str, ...] = ()) -> None:
