@@ -27,7 +27,8 @@ def test_bench_env_reports_contacts_and_a_breakdown(tmp_path):
 
 
 def test_flatten_trace_sums_calls_and_nests_names():
-    trace = {"step": ((3.0, 2.0), {"forward": ((1.5, 1.0), {"collision": ((0.5, 0.25), {})}), "implicit": ((0.5,), {})})}
+    forward = {"collision": ((0.5, 0.25), {})}
+    trace = {"step": ((3.0, 2.0), {"forward": ((1.5, 1.0), forward), "implicit": ((0.5,), {})})}
     assert flatten_trace(trace) == {"step": 5.0, "step/forward": 2.5, "step/forward/collision": 0.75,
                                     "step/implicit": 0.5}
 

@@ -21,5 +21,6 @@ def test_bench_student_writes_one_row_per_variant(tmp_path):
 
 def test_bench_student_refuses_an_unknown_layout(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        load_tool("bench_student").main(["--device", "cpu", "--layouts", "per_point,pointnet2", "--results-dir", str(tmp_path)])
+        load_tool("bench_student").main(["--device", "cpu", "--layouts", "per_point,pointnet2",
+                                         "--results-dir", str(tmp_path)])
     assert "'pointnet2' is not one of per_point, pool_first" in capsys.readouterr().err
