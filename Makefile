@@ -7,6 +7,7 @@ TORCH   ?= torch==2.13.0
 HAND    ?= all
 OBJ     ?= 025_mug
 OBJS    ?= all
+EPISODES ?=
 APPROACH ?= top
 POSE    ?= power
 JOBS    ?= 2
@@ -62,25 +63,28 @@ retarget: $(STAMP)
 TEACHER_PY = $(if $(filter-out 1,$(GPUS)),NCCL_NVLS_ENABLE=0 $(BIN)/python -m torch.distributed.run --standalone \
 	--nproc_per_node=$(GPUS),$(BIN)/python)
 
+# EPISODES=N: episodes per hand of the final evaluation (default 512 on CUDA, fewer on the CPU: crossdex.rl.evaluate)
+EVAL_EPISODES = $(if $(EPISODES),--eval-episodes $(EPISODES),)
+
 teacher: $(STAMP)
 	$(TEACHER_PY) -m crossdex.rl.train_teacher --object $(OBJ) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \
-		--device $(DEVICE) $(if $(RESUME),--resume,) $(if $(RECIPE),--recipe $(RECIPE),)
+		--device $(DEVICE) $(if $(RESUME),--resume,) $(if $(RECIPE),--recipe $(RECIPE),) $(EVAL_EPISODES)
 
 teachers: $(STAMP)   # one teacher per object side by side on one device (default the five ablation objects)
 	$(BIN)/python -m crossdex.rl.train_many --objects $(if $(filter command line,$(origin OBJS)),$(OBJS),ycb5) \
 		--hands $(HANDS) --envs $(ENVS) --iters $(ITERS) --device $(DEVICE) $(if $(RECIPE),--recipe $(RECIPE),) \
 		$(if $(MINUTES),--time-limit $(MINUTES),) $(if $(STREAMS),--scene stream_per_model=true,)
 
-distill: $(STAMP)
-	$(BIN)/python -m crossdex.rl.train_student --objects $(OBJS) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \
-		--device $(DEVICE) $(if $(RESUME),--resume,)
+distill: $(STAMP)   # one student over OBJS (default the five ablation objects)
+	$(BIN)/python -m crossdex.rl.train_student --objects $(if $(filter command line,$(origin OBJS)),$(OBJS),ycb5) \
+		--hands $(HANDS) --envs $(ENVS) --iters $(ITERS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES)
 
 finetune: $(STAMP)
 	$(BIN)/python -m crossdex.rl.finetune --hand $(if $(filter command line,$(origin HAND)),$(HAND),leap) \
 		$(if $(FROM),--from $(FROM),) $(if $(filter command line,$(origin OBJ)),--object $(OBJ),) \
 		$(if $(METHOD),--method $(METHOD),) $(if $(BETA),--kl-coef $(BETA),) \
 		$(if $(filter command line,$(origin ITERS)),--iters $(ITERS),) \
-		--envs $(ENVS) --device $(DEVICE) $(if $(RESUME),--resume,)
+		--envs $(ENVS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES)
 
 tables: $(STAMP)
 	$(BIN)/python tools/make_tables.py
@@ -89,7 +93,7 @@ eval: $(STAMP)
 	@test -n "$(CKPT)" || (echo "make eval needs CKPT=path/to/model_<iter>.pt" && exit 2)
 	$(BIN)/python -m crossdex.rl.eval_cli --ckpt $(CKPT) --device $(DEVICE) \
 		--hands $(if $(filter command line,$(origin HANDS)),$(HANDS),all) \
-		$(if $(filter command line,$(origin OBJ)),--object $(OBJ),)
+		$(if $(filter command line,$(origin OBJ)),--object $(OBJ),) $(if $(EPISODES),--episodes $(EPISODES),)
 
 bench: $(STAMP)   # the headline: worlds in captured grasps of the mug (make start-states OBJ=025_mug first), step breakdown
 	$(BIN)/python tools/bench_env.py --device $(DEVICE) --object 025_mug --scenario grasp --breakdown \
