@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Pack what a run on a GPU machine without these packages or assets needs beside the working tree (git-ignored):
-#   .devassets/        robots, the objects OBJS, eigengrasps, built objects, the k = 9 retarget nets, start states, the commit
+#   .devassets/        robots, the objects OBJS, eigengrasps, built objects, the k = 9 retarget nets that models/ does not
+#                      ship (models/retarget travels with the tracked tree), start states, the commit
 #   .devnets/n1..nM    the other retarget nets (the k ablation's), 44 MB per folder, one staging call each
 #   .devwheels/x1..xN  the wheels staged by ../shared/device/stage-wheels.sh (.devwheels/p*), unpacked into one
-#                      site folder, xz-compressed and cut into PART-sized parts (default 45M: 3 parts instead of 6;
-#                      x1 and x2 each fit one call's 64 MiB with the working tree and room for it to grow, and the
-#                      last part rides with .devassets)
+#                      site folder, xz-compressed and cut into PART-sized parts (default 30M: 4 parts; each fits one
+#                      call's 64 MiB beside the tracked tree, about 21 MB with models/, and the last part rides with
+#                      .devassets)
 # usage: bash tools/device/pack.sh [OBJS]     (names or a set such as ycb5, the default; build them first:
 #        tools/build_objects.py --objects ycb5, crossdex.retarget.cli --hand all)
 # On the machine: copy x1..x(N-1) to ~/stage, one call each, then in a last call carrying .devassets and xN:
@@ -31,6 +32,7 @@ done
 rm -rf .devnets && bin=1 used=0
 for net in "$cache"/retarget/*/net-*.pt; do
   hand=$(basename "$(dirname "$net")") dest=.devassets/cache/retarget/$hand
+  cmp -s "$net" "models/retarget/$hand/$(basename "$net")" && continue  # shipped: it travels with the tree
   if [[ $(basename "$net") != net-k9-* ]]; then
     kb=$(du -k "$net" | cut -f1)
     if [ $((used + kb)) -gt $((${NETS_MB:-44} * 1024)) ]; then bin=$((bin + 1)) used=0; fi
@@ -58,7 +60,7 @@ cat .devwheels/p*/part.* | tar -x -C "$work/whl"
 for w in "$work"/whl/*.whl; do python3 -m zipfile -e "$w" "$work/site"; done  # a wheel install is an unzip
 rm -rf "$work/site/warp/examples" "$work/site/warp/tests"
 rm -rf .devwheels/x* && mkdir -p "$work/parts"
-tar -C "$work/site" -cf - . | xz -6 -T0 | split -b "${PART:-45M}" -d -a 2 - "$work/parts/part."
+tar -C "$work/site" -cf - . | xz -6 -T0 | split -b "${PART:-30M}" -d -a 2 - "$work/parts/part."
 n=0
 for p in "$work"/parts/part.*; do n=$((n+1)); mkdir -p ".devwheels/x$n"; mv "$p" ".devwheels/x$n/"; done
 echo ".devwheels/x1..x$n: $(du -shc .devwheels/x* | tail -1 | cut -f1)"
