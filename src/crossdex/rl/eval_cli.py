@@ -31,7 +31,7 @@ from crossdex.results import write_result
 from crossdex.rl.checkpoint import checkpoint_run_id, load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.dagger import student_policy_from_checkpoint
-from crossdex.rl.evaluate import check_evaluated, evaluate_by_object
+from crossdex.rl.evaluate import add_episodes_argument, check_evaluated, evaluate_by_object, evaluation_episodes
 from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_overrides_option, saved_env_settings,
                                       with_env_overrides)
 from crossdex.rl.runner import CrossDexRunner
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--hands", default="all", help="'all', 'train', 'test' or a comma-separated list")
     p.add_argument("--object", default=None, help="object (teacher) or objects, 'ycb5' or 'all' (student)")
     p.add_argument("--envs-per-hand", type=int, default=128)
-    p.add_argument("--episodes", type=int, default=512, help="episodes per hand")
+    add_episodes_argument(p, "--episodes")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--allow-standin-retarget", action="store_true")
@@ -92,6 +92,7 @@ def main(argv: list[str] | None = None) -> dict:
     env_keys = with_env_overrides(env_keys, env_overrides)  # a bad one ends the run here, not as a skipped hand
     settings = env_keys, scene_keys
     per_object, skipped, banks = {o: {} for o in objects}, {}, {}
+    args.episodes = evaluation_episodes(args.episodes, args.device, max(args.envs_per_hand, len(objects)))
     hands = resolve_hands(args.hands)
     for hand in hands:
         try:

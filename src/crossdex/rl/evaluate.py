@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -16,6 +17,36 @@ from crossdex.envs.config import check_success_rule, start_settings
 from crossdex.errors import ConfigError, CrossDexError
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
+
+FULL_EPISODES = 512  # episodes per hand of an evaluation on CUDA (the default)
+PROGRESS_SECONDS = 10.0  # at most one progress line of an evaluation this often
+
+
+def add_episodes_argument(parser: argparse.ArgumentParser, option: str = "--eval-episodes",
+                          what: str = "episodes per hand") -> None:
+    """The episode count of an evaluation (``None`` unless given: :func:`evaluation_episodes` picks it)."""
+    parser.add_argument(option, type=int, default=None,
+                        help=f"{what} (default: {FULL_EPISODES} on CUDA; on the CPU max(16, 2 x the envs per "
+                             f"hand), at most {FULL_EPISODES})")
+
+
+def evaluation_episodes(episodes: int | None, device: str, envs_per_hand: int) -> int:
+    """``episodes`` where the user gave a count, else the default: ``FULL_EPISODES`` on CUDA, on the CPU
+    ``max(16, 2 * envs_per_hand)`` at most (a tiny CPU run stays quick)."""
+    if episodes is not None:
+        return episodes
+    if str(device).startswith("cuda"):
+        return FULL_EPISODES
+    return min(FULL_EPISODES, max(16, 2 * envs_per_hand))
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+
+
+def _progress(label: str, counted: int, total: int, elapsed: float) -> None:
+    eta = _duration(elapsed * (total - counted) / counted) if counted else "unknown"
+    print(f"{label} {counted}/{total} episodes, {_duration(elapsed)}, ETA {eta}", flush=True)
 
 
 def add_eval_rules_argument(parser: argparse.ArgumentParser, default: str = "consecutive") -> None:
@@ -76,6 +107,9 @@ def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criter
     Each env counts only its first ``ceil(episodes_per_hand / envs_of_its_hand)`` episodes, so every hand is
     scored on at least ``episodes_per_hand`` episodes. Episodes start from the rest pose; with ``rest_pose=False``
     as the env's ``start_state_fraction`` says (a diagnostic: from captured grasps).
+
+    Prints a line naming the hands, episodes and rule, then at most every ``PROGRESS_SECONDS`` the episodes
+    counted so far with an ETA (the check is a clock read per step; counting is one sync per line).
     """
     with env.rest_pose_starts() if rest_pose else contextlib.nullcontext():
         check_success_rule(success_rule)  # set on the env directly, past its config's own check
@@ -87,12 +121,22 @@ def rollout_counts(env: GraspEnv, policy: Policy, episodes_per_hand: int, criter
             need[sl] = math.ceil(episodes_per_hand / (sl.stop - sl.start))
         finished = torch.zeros_like(need)
         successes, falls = torch.zeros_like(need), torch.zeros_like(need)
+        label, total = f"[eval {','.join(h.name for h in env.hands)}]", int(need.sum())
+        print(f"{label} {episodes_per_hand} episodes per hand, rule {success_rule}, {criterion_steps}-step "
+              f"criterion: {total} episodes on {env.num_envs} envs", flush=True)
+        start = last = time.monotonic()
         while (finished < need).any():
             obs, _, done, extras = env.step(policy(obs))
             counting = done & (finished < need)
             successes += (counting & extras["success"]).long()
             falls += (counting & extras["fell"]).long()
             finished += counting.long()
+            now = time.monotonic()
+            if now - last >= PROGRESS_SECONDS:
+                last = now
+                _progress(label, int(finished.sum()), total, now - start)
+        if last > start:  # a long evaluation: say how long it took
+            _progress(label, total, total, time.monotonic() - start)
         return EpisodeCounts(finished, successes, falls)
 
 

@@ -39,7 +39,8 @@ from crossdex.results import write_result
 from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
-from crossdex.rl.evaluate import add_eval_rules_argument, evaluate_outcomes, parse_eval_rules
+from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, evaluate_outcomes,
+                                  evaluation_episodes, parse_eval_rules)
 from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_overrides_option, inherited_overrides,
                                       saved_env_settings, with_env_overrides)
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
@@ -96,7 +97,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
     add_stop_at_argument(p)
     p.add_argument("--save-interval", type=int, default=None)
-    p.add_argument("--eval-episodes", type=int, default=512, help="episodes in the final evaluation")
+    add_episodes_argument(p, what="episodes in the final evaluation")
     add_eval_rules_argument(p)
     p.add_argument("--eval-envs", type=int, default=None, help="envs for evaluation (default: the training env)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
@@ -277,6 +278,7 @@ def main(argv: list[str] | None = None) -> dict:
     policy = runner.get_inference_policy(device=args.device)
     separate = args.eval_from_start_states or (args.eval_envs is not None and args.eval_envs != args.envs)
     eval_env = make_env(args, p, args.eval_envs or args.envs, evaluation=True, success_steps=30) if separate else env
+    args.eval_episodes = evaluation_episodes(args.eval_episodes, args.device, eval_env.num_envs)
     by_rule = {rule: evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30, success_rule=rule,
                                        rest_pose=not args.eval_from_start_states) for rule in args.eval_rules}
     scored = {rule: {key: {h: r[key] for h, r in outcome.items()} for key in ("success", "fall")}

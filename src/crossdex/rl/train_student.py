@@ -27,7 +27,8 @@ from crossdex.paths import REPO_ROOT
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
-from crossdex.rl.evaluate import add_eval_rules_argument, check_evaluated, evaluate_by_object, parse_eval_rules
+from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, check_evaluated, evaluate_by_object,
+                                  evaluation_episodes, parse_eval_rules)
 from crossdex.rl.runner import add_stop_at_argument, training_seconds
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, inherited_overrides, saved_env_settings, settings_difference
@@ -51,7 +52,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
     add_stop_at_argument(p)
     p.add_argument("--save-interval", type=int, default=None)
-    p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand (split over the objects)")
+    add_episodes_argument(p, what="episodes per hand (split over the objects)")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
     add_eval_rules_argument(p)
@@ -175,6 +176,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     eval_hands = evaluation_hands(args, hands)
     envs_per_hand = args.eval_envs or min(512, max(len(objects), args.envs // len(hands)))
+    args.eval_episodes = evaluation_episodes(args.eval_episodes, args.device, envs_per_hand)
     by_rule, skipped = evaluate_student(args, trainer, eval_hands, objects, settings, envs_per_hand,
                                         train_hands=tuple(hands))
     scored = {rule: rule_metrics(tables) for rule, tables in by_rule.items()}

@@ -30,8 +30,8 @@ from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
 from crossdex.rl.checkpoint import newest_checkpoint
 from crossdex.rl.config import load_recipe, load_train_cfg
-from crossdex.rl.evaluate import (add_eval_rules_argument, check_evaluated, evaluate_outcomes,
-                                  parse_eval_rules, parse_eval_starts)
+from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, check_evaluated,
+                                  evaluate_outcomes, evaluation_episodes, parse_eval_rules, parse_eval_starts)
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
@@ -63,7 +63,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--save-interval", type=int, default=None)
     p.add_argument("--resume-with-new-settings", action="store_true",
                    help="resume although --env/--scene settings differ from the checkpoint's (e.g. a reward change)")
-    p.add_argument("--eval-episodes", type=int, default=512, help="episodes per hand in the final evaluation")
+    add_episodes_argument(p, what="episodes per hand in the final evaluation")
     p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default: <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
     add_eval_rules_argument(p, "consecutive,forced_lift")
@@ -268,8 +268,9 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
         return {"result_path": None, "metrics": {"iterations": iterations}, "run_dir": run_dir}
 
     policy = runner.get_inference_policy(device=args.device)
-    by_start, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands),
-                                       args.eval_envs or min(512, max(1, args.envs // len(hands))), hands)
+    envs_per_hand = args.eval_envs or min(512, max(1, args.envs // len(hands)))
+    args.eval_episodes = evaluation_episodes(args.eval_episodes, args.device, envs_per_hand)
+    by_start, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands), envs_per_hand, hands)
     by_rule = by_start[args.eval_starts[0]]
     first = by_rule[args.eval_rules[0]]
     success = first["success"]
