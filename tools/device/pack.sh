@@ -47,7 +47,7 @@ if [ -d "$cache/start_states" ]; then  # captured grasps (tools/capture_start_st
   done
 fi
 git rev-parse HEAD > .devassets/commit
-echo ".devassets: $(du -sh .devassets | cut -f1) ($(ls .devassets/cache/retarget/*/net-*.pt | wc -l) retarget nets)"
+echo ".devassets: $(du -sh .devassets | cut -f1) ($(find .devassets/cache/retarget -name 'net-*.pt' | wc -l) retarget nets beside models/)"
 [ -d .devnets ] && echo ".devnets: $(du -sh .devnets/n* | tr '\t\n' ' ')(the k ablation's nets)"
 
 ls .devwheels/p*/part.* > /dev/null || { echo "no .devwheels/p*: run bash ../shared/device/stage-wheels.sh" >&2; exit 1; }
