@@ -8,7 +8,7 @@ import shutil
 import pytest
 import torch
 
-from crossdex.errors import ConfigError
+from crossdex.errors import ConfigError, CrossDexError
 from crossdex.rl.checkpoint import (CheckpointError, join_parts, load_checkpoint, prune_checkpoints, slim_checkpoint,
                                    split_file)
 from crossdex.rl.train_teacher import latest_checkpoint, main
@@ -299,6 +299,18 @@ def test_ppo_overrides_set_dotted_keys_and_name_the_valid_ones():
         load_train_cfg(16, overrides={"actor.distribution_cfg.init_sdt": 0.3})
     with pytest.raises(SystemExit):  # the CLI refuses the typo before building an env
         main([*ARGS, "--iters", "1", "--ppo", "algorithm.gama=0.9"])
+
+
+def test_a_run_that_fails_before_writing_leaves_no_run_folder(tmp_path):
+    run = tmp_path / "runs" / "nope"
+    with pytest.raises(CrossDexError, match="unknown object 'nope'"):
+        main([*ARGS, "--object", "nope", "--iters", "1", "--run-dir", str(run)])
+    assert not run.exists()
+    kept = tmp_path / "kept"  # a folder that was there before is left alone
+    kept.mkdir()
+    with pytest.raises(CrossDexError, match="unknown object 'nope'"):
+        main([*ARGS, "--object", "nope", "--iters", "1", "--run-dir", str(kept)])
+    assert kept.is_dir()
 
 
 def test_unknown_eval_rule_is_refused_before_training(capsys):

@@ -218,6 +218,7 @@ def main(argv: list[str] | None = None) -> dict:
     backend = distributed.check_backend(args.dist_backend or distributed.default_backend(args.device), args.device)
     hands = resolve_hands(args.hands)
     run_dir = args.run_dir or REPO_ROOT / "runs" / "teacher" / args.object
+    created = info.is_main and not run_dir.exists()
     if info.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
     seed = distributed.rank_seed(args.seed, info)
@@ -226,6 +227,10 @@ def main(argv: list[str] | None = None) -> dict:
     distributed.init_distributed(args.device, backend)
     try:
         return train_and_evaluate(args, info, hands, run_dir, seed, backend, t0)
+    except BaseException:
+        if created and not any(run_dir.iterdir()):  # a run that failed before writing anything leaves no folder
+            run_dir.rmdir()
+        raise
     finally:
         distributed.cleanup()
 
