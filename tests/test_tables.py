@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 from conftest import load_tool
 
-from crossdex.paths import REPO_ROOT
 from crossdex.tables import NOT_RUN, build_tables, load_results
 
 H100 = "NVIDIA H100 80GB HBM3"

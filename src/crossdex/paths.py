@@ -55,3 +55,9 @@ def cache_dir(*parts: str) -> Path:
     path = _dir_from_env("CROSSDEX_CACHE", REPO_ROOT / ".cache").joinpath(*parts)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def repo_relative(path: str | os.PathLike) -> str:
+    """``path`` relative to the repository where it lies inside it (for messages and records), else absolute."""
+    path = Path(path).resolve()
+    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)

@@ -26,7 +26,7 @@ from crossdex.config import read_yaml
 from crossdex.envs.config import OWN_START
 from crossdex.hands import test_hand_names, train_hand_names
 from crossdex.objects.catalog import OBJECT_SETS
-from crossdex.paths import CFG_DIR, REPO_ROOT
+from crossdex.paths import CFG_DIR, repo_relative
 from crossdex.rl.baselines import ablation_choices, ablation_values, infer_method, method_names, method_overrides, \
     variant_keys
 from crossdex.scene.config import RUN_SCENE_KEYS
@@ -755,9 +755,7 @@ def write_tables(results_dir: Path, out: Path) -> tuple[Path, dict[str, Table]]:
     """Read ``results_dir``, write the Markdown tables to ``out`` (atomically) and return them."""
     results, skipped = load_results(results_dir)
     tables = build_tables(results, skipped)
-    folder = Path(results_dir).resolve()
-    source = str(folder.relative_to(REPO_ROOT)) if folder.is_relative_to(REPO_ROOT) else str(folder)
-    text = render(tables, source, len(results) + len(skipped))
+    text = render(tables, repo_relative(results_dir), len(results) + len(skipped))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")

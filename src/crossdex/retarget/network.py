@@ -30,9 +30,10 @@ from crossdex.errors import AssetError
 from crossdex.hands import load_hand, registry
 from crossdex.human.eigengrasp import grab_eigengrasp_file
 from crossdex.human.skeleton import PoseShapeError
-from crossdex.paths import REPO_ROOT, asset_root, cache_dir
+from crossdex.paths import asset_root, cache_dir, repo_relative
 from crossdex.retarget.dataset import RetargetData, check_k
 from crossdex.retarget.objectives import OBJECTIVES, make_objective
+from crossdex.shipped import MODELS_DIR, file_sha256  # shipped nets: MODELS_DIR/retarget/<hand>/net-k<k>-<obj>.pt
 
 
 class RetargetNet(nn.Module):
@@ -54,7 +55,6 @@ class RetargetNet(nn.Module):
         return self.net(pose45)
 
 
-MODELS_DIR = REPO_ROOT / "models"  # shipped nets: MODELS_DIR/retarget/<hand>/net-k<k>-<objective>.pt and .json
 
 
 def net_paths(hand: str, k: int = 9, objective: str = "dexpilot") -> tuple[Path, Path]:
@@ -72,8 +72,7 @@ def shipped_paths(hand: str, k: int = 9, objective: str = "dexpilot",
 
 def _file_sha256(path: Path, what: str) -> str:
     try:
-        with open(path, "rb") as f:
-            return hashlib.file_digest(f, "sha256").hexdigest()
+        return file_sha256(path)
     except OSError as exc:
         raise AssetError(f"{what} {path} cannot be read ({exc.strerror or exc}): an input of the retarget net") from exc
 
@@ -123,10 +122,6 @@ def _read_card(path: Path) -> dict | None:
     return card if isinstance(card, dict) else None
 
 
-def _display(path: Path) -> str:
-    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
-
-
 def find_retarget_net(hand: str, k: int = 9, objective: str = "dexpilot") -> NetChoice:
     """The network of ``hand`` to use: the build cache's (a locally built one) unless its card records other inputs
     than the current ones (:func:`net_inputs`), else the shipped one if its card's ``inputs_sha256`` is the
@@ -144,26 +139,26 @@ def find_retarget_net(hand: str, k: int = 9, objective: str = "dexpilot") -> Net
     if weights.is_file():
         card = _read_card(card_path) or {}
         if "inputs_sha256" not in card:
-            return NetChoice(weights, "cache", f"built here ({_display(weights)}; its card records no inputs)")
+            return NetChoice(weights, "cache", f"built here ({repo_relative(weights)}; its card records no inputs)")
         if card["inputs_sha256"] == fingerprint():
-            return NetChoice(weights, "cache", f"built here from the current inputs ({_display(weights)})")
+            return NetChoice(weights, "cache", f"built here from the current inputs ({repo_relative(weights)})")
         stale += changed_inputs(card, current)
-        notes.append(f"{_display(weights)} was built before {', '.join(stale)} changed")
+        notes.append(f"{repo_relative(weights)} was built before {', '.join(stale)} changed")
     else:
-        notes.append(f"{_display(weights)} not found")
+        notes.append(f"{repo_relative(weights)} not found")
     weights, card_path = shipped_paths(hand, k, objective)
     if not weights.is_file():
-        notes.append(f"none shipped ({_display(weights)})")
+        notes.append(f"none shipped ({repo_relative(weights)})")
         return NetChoice(None, "none", "; ".join(notes), tuple(dict.fromkeys(stale)))
     card = _read_card(card_path)
     if card is None:
-        notes.append(f"the shipped net's card {_display(card_path)} is missing or unreadable")
+        notes.append(f"the shipped net's card {repo_relative(card_path)} is missing or unreadable")
     elif card.get("inputs_sha256") == fingerprint():
-        return NetChoice(weights, "shipped", f"shipped, built from the current inputs ({_display(weights)})")
+        return NetChoice(weights, "shipped", f"shipped, built from the current inputs ({repo_relative(weights)})")
     else:
         changed = changed_inputs(card, current)
         stale += changed
-        notes.append(f"the shipped {_display(weights)} is stale: its inputs changed ({', '.join(changed)})")
+        notes.append(f"the shipped {repo_relative(weights)} is stale: its inputs changed ({', '.join(changed)})")
     return NetChoice(None, "none", "; ".join(notes), tuple(dict.fromkeys(stale)))
 
 

@@ -9,11 +9,8 @@ are kept. A cache net whose card records other inputs than the current ones is r
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -31,19 +28,7 @@ from crossdex.retarget.network import (
     rebuild_hint,
     shipped_paths,
 )
-
-
-def _atomic_write(path: Path, write) -> None:
-    """``write(tmp_path)``, then the temporary file replaces ``path`` (a reader never sees half a file)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o644)  # mkstemp's file is private
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+from crossdex.shipped import atomic_write, file_sha256, update_manifest
 
 
 def _checked_cache_net(hand: str, k: int, objective: str) -> tuple[Path, dict]:
@@ -70,20 +55,6 @@ def _checked_cache_net(hand: str, k: int, objective: str) -> tuple[Path, dict]:
     return weights, {**card, "inputs": inputs, "inputs_sha256": fingerprint}
 
 
-def update_manifest(entries: list[dict[str, Any]], models_dir: Path | None = None) -> Path:
-    """Enter ``entries`` under ``"retarget"`` of ``models_dir/manifest.json`` (replacing those of the same file),
-    keeping every other key; read, modified and replaced atomically."""
-    models_dir = Path(network.MODELS_DIR if models_dir is None else models_dir)
-    path = models_dir / "manifest.json"
-    manifest = json.loads(path.read_text()) if path.exists() else {}
-    manifest.setdefault("models", [])  # crossdex.rl.model_file appends teacher actors there
-    files = {e["file"] for e in entries}
-    kept = [e for e in manifest.get("retarget", []) if e["file"] not in files]
-    manifest["retarget"] = sorted(kept + entries, key=lambda e: e["file"])
-    _atomic_write(path, lambda tmp: tmp.write_text(json.dumps(manifest, indent=1) + "\n"))
-    return path
-
-
 def publish(hands: list[str], k: int = 9, objective: str = "dexpilot",
             models_dir: Path | None = None) -> list[dict[str, Any]]:
     """Copy the cache nets of ``hands`` to ``models_dir/retarget`` and register them; returns the manifest entries.
@@ -94,12 +65,11 @@ def publish(hands: list[str], k: int = 9, objective: str = "dexpilot",
     for hand, weights, card in checked:
         dst, dst_card = shipped_paths(hand, k, objective, models_dir)
         dst.parent.mkdir(parents=True, exist_ok=True)
-        _atomic_write(dst, lambda tmp, src=weights: shutil.copyfile(src, tmp))
-        _atomic_write(dst_card, lambda tmp, card=card: tmp.write_text(json.dumps(card, indent=2) + "\n"))
-        with open(dst, "rb") as f:
-            digest = hashlib.file_digest(f, "sha256").hexdigest()
+        atomic_write(dst, lambda tmp, src=weights: shutil.copyfile(src, tmp))
+        atomic_write(dst_card, lambda tmp, card=card: tmp.write_text(json.dumps(card, indent=2) + "\n"))
         entries.append({"hand": hand, "k": k, "objective": objective, "file": dst.relative_to(models_dir).as_posix(),
-                        "bytes": dst.stat().st_size, "sha256": digest, "inputs_sha256": card["inputs_sha256"],
+                        "bytes": dst.stat().st_size, "sha256": file_sha256(dst),
+                        "inputs_sha256": card["inputs_sha256"],
                         "fingertip_err_mm": card.get("fingertip_err_mm"), "samples": card.get("samples")})
-    update_manifest(entries, models_dir)
+    update_manifest("retarget", entries, models_dir)
     return entries

@@ -10,7 +10,6 @@ exports a checkpoint and registers it.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 from pathlib import Path
@@ -19,10 +18,10 @@ from typing import Any
 import torch
 
 from crossdex.errors import ConfigError, run_command
-from crossdex.paths import REPO_ROOT
+from crossdex.paths import repo_relative
 from crossdex.rl.checkpoint import atomic_save, checkpoint_run_id, load_checkpoint
+from crossdex.shipped import MODELS_DIR, file_sha256, update_manifest
 
-MODELS_DIR = REPO_ROOT / "models"
 FORMAT = "crossdex-actor-fp16"
 FP32_PARTS = ("obs_normalizer", "std", "log_std")  # kept at full precision: statistics and the action noise
 
@@ -42,27 +41,13 @@ def compact_actor(ckpt_path: str | os.PathLike, out: str | os.PathLike) -> Path:
                         "run_id": checkpoint_run_id(ckpt), "format": FORMAT}, out)
 
 
-def sha256(path: str | os.PathLike) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def _repo_path(path: str | os.PathLike) -> str:
-    """``path`` relative to the repository where it lies inside it, else absolute."""
-    path = Path(path).resolve()
-    return str(path.relative_to(REPO_ROOT)) if REPO_ROOT in path.parents else str(path)
-
-
 def add_to_manifest(model: Path, result: Path | None, models_dir: Path = MODELS_DIR) -> dict[str, Any]:
     """Enter ``model`` (a file in ``models_dir``) into ``models_dir/manifest.json``, replacing an entry of the same
     file: its size, sha256, run id, iteration, samples, recipe and commit (from the checkpoint's infos) and the
     result JSON that scored it (its path relative to the repository, and the success it reports)."""
     ckpt = load_checkpoint(model)
     infos = ckpt.get("infos") or {}
-    entry: dict[str, Any] = {"file": model.name, "bytes": model.stat().st_size, "sha256": sha256(model),
+    entry: dict[str, Any] = {"file": model.name, "bytes": model.stat().st_size, "sha256": file_sha256(model),
                              "format": ckpt.get("format"), "run_id": checkpoint_run_id(ckpt),
                              "iteration": int(ckpt["iter"]), "samples": infos.get("samples"),
                              "objects": (infos.get("env") or {}).get("objects"),
@@ -71,15 +56,10 @@ def add_to_manifest(model: Path, result: Path | None, models_dir: Path = MODELS_
                              "start": (infos.get("overrides") or {}).get("start")}
     if result is not None:
         record = json.loads(Path(result).read_text())
-        entry |= {"result": _repo_path(result), "result_device": record.get("device"),
+        entry |= {"result": repo_relative(result), "result_device": record.get("device"),
                   "commit": record.get("commit"), "success": record["metrics"].get("success"),
                   "by_start": record["metrics"].get("by_start")}
-    path = models_dir / "manifest.json"
-    manifest = json.loads(path.read_text()) if path.exists() else {"models": []}
-    manifest["models"] = [m for m in manifest.get("models", []) if m["file"] != model.name] + [entry]
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(manifest, indent=1) + "\n")
-    tmp.replace(path)
+    update_manifest("models", [entry], models_dir)
     return entry
 
 
