@@ -355,6 +355,28 @@ def test_start_official_replaces_the_recipes_start_and_yields_to_the_command_lin
         assert "start 'zero' is not one of own, official" in capsys.readouterr().err
 
 
+def test_a_start_that_is_the_runs_own_is_scored_once(monkeypatch):
+    """Trained from the official start, the run's own start and the official one draw alike: each hand and rule is
+    rolled out once and both starts report it; from its own (other) start a run is rolled out for each."""
+    import crossdex.rl.train_teacher as tt
+
+    calls = []
+
+    def fake_outcomes(env, policy, episodes, criterion_steps, success_rule):
+        calls.append((env.hands[0].name, success_rule, env.cfg.reset_hand_noise))
+        return {env.hands[0].name: {"success": 0.5, "fall": 0.25}}
+
+    monkeypatch.setattr(tt, "evaluate_outcomes", fake_outcomes)
+    args = tt.parse_args([*ARGS, "--start", "official", "--eval-rules", "forced_lift"])
+    by_start, _ = tt.evaluate_hands(args, None, ["allegro"], 4, ["allegro"])
+    assert calls == [("allegro", "forced_lift", 0.2)]
+    assert by_start["own"] == by_start["official"] == {"forced_lift": {"success": {"allegro": 0.5},
+                                                                      "fall": {"allegro": 0.25}}}
+    calls.clear()
+    tt.evaluate_hands(tt.parse_args([*ARGS, "--eval-rules", "forced_lift"]), None, ["allegro"], 4, ["allegro"])
+    assert calls == [("allegro", "forced_lift", 0.0), ("allegro", "forced_lift", 0.2)]
+
+
 @pytest.mark.parametrize("name", ["grasp-curriculum", "grasp-curriculum-tall", "grasp-curriculum-tall-elliptic"])
 def test_every_shipped_recipe_builds_valid_configs(name):
     from crossdex.envs import load_env_cfg

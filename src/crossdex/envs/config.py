@@ -143,6 +143,13 @@ def start_settings(name: str) -> dict[str, object]:
     return starts[name]
 
 
+def start_values(cfg: GraspEnvCfg, settings: dict[str, object]) -> tuple:
+    """The values of :data:`START_KEYS` in force in ``cfg`` under the start ``settings`` (lists as tuples): two
+    starts with equal values draw from one distribution."""
+    return tuple(tuple(v) if isinstance(v, (list, tuple)) else v
+                 for v in (settings.get(k, getattr(cfg, k)) for k in START_KEYS))
+
+
 def load_env_cfg(**overrides: object) -> GraspEnvCfg:
     """``cfg/env.yaml`` with keyword overrides; unknown keys raise :class:`ConfigError`."""
     data = read_yaml(CFG_DIR / "env.yaml")

@@ -44,7 +44,7 @@ from crossdex.envs.actions import (EigengraspActions, load_retargeter, require_r
                                    unscale_from_limits)
 from crossdex.envs.arm_control import joint_step, palm_jacobian, twist_scales
 from crossdex.envs.buffer_monitor import BufferMonitor
-from crossdex.envs.config import START_KEYS, GraspEnvCfg
+from crossdex.envs.config import START_KEYS, GraspEnvCfg, start_values
 from crossdex.envs.episode_stats import EpisodeStats
 from crossdex.envs.hand_group import NUM_OBS_TIPS, HandGroup
 from crossdex.envs.pointcloud import object_point_cloud
@@ -141,7 +141,7 @@ class GraspEnv(VecEnv):
         # nominal start) and the hand's targets
         self._start_qpos, self._start_hand_targets = [], []
         self._arm_rest = torch.tensor(cfg.arm_rest_pose, dtype=torch.float32, device=dev)
-        self._start_key: tuple = ()  # which start_distribution is in force (part of a step graph's key)
+        self._start_key = start_values(cfg, {})  # the start distribution in force (part of a step graph's key)
         for i, g in enumerate(self.groups):
             q = torch.tensor(g.mjm.qpos0, dtype=torch.float32, device=dev)
             q[g.hand_qadr] = self._rest_hand_q[i]
@@ -499,9 +499,9 @@ class GraspEnv(VecEnv):
         if unknown:
             raise ConfigError(f"start settings {unknown} are not start keys; valid: {', '.join(START_KEYS)}")
         saved = self.cfg, self._arm_rest, self._start_key
-        self.cfg = replace(self.cfg, **{k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()})
+        self._start_key = start_values(self.cfg, settings)
+        self.cfg = replace(self.cfg, **dict(zip(START_KEYS, self._start_key)))
         self._arm_rest = torch.tensor(self.cfg.arm_rest_pose, dtype=torch.float32, device=self.device)
-        self._start_key = tuple(sorted((k, str(v)) for k, v in settings.items()))
         try:
             yield self
         finally:

@@ -21,7 +21,7 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.config import OWN_START, start_settings
+from crossdex.envs.config import OWN_START, start_settings, start_values
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.paths import REPO_ROOT
@@ -143,13 +143,17 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
             continue
+        scored = {}  # (start values, rule) -> outcome: a start that draws as one already scored is not run again
         for start, by_rule in by_start.items():
-            with eval_env.start_distribution(start_settings(start)):
+            settings = start_settings(start)
+            values = start_values(eval_env.cfg, settings)
+            with eval_env.start_distribution(settings):
                 for rule, rates in by_rule.items():
-                    outcome = evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30,
-                                                success_rule=rule)
+                    if (values, rule) not in scored:
+                        scored[values, rule] = evaluate_outcomes(eval_env, policy, args.eval_episodes,
+                                                                 criterion_steps=30, success_rule=rule)
                     for key, per_hand in rates.items():
-                        per_hand[hand] = outcome[hand][key]
+                        per_hand[hand] = scored[values, rule][hand][key]
         eval_env.close()
     check_evaluated(hands, skipped, required=tuple(train_hands))
     return by_start, skipped
