@@ -68,7 +68,7 @@ def variant_tag(overrides: dict) -> str:
 
 
 def contact_counts(env: GraspEnv) -> dict[str, dict[str, float]]:
-    """Per hand, now: contacts per world and constraint rows per world (mean; and the fullest world's rows)."""
+    """Per hand, now: contacts per world and constraint rows per world (means over the hand's worlds)."""
     out: dict[str, dict[str, float]] = {"contacts": {}, "constraints": {}}
     for g in env.groups:
         usage = g.sim.buffer_usage()
@@ -97,12 +97,6 @@ def step_breakdown(env: GraspEnv, actions: torch.Tensor, repeats: int = 20) -> d
     dev = env.device
     every = torch.ones(env.num_envs, dtype=torch.bool, device=dev)
 
-    def physics() -> None:
-        for g in env.groups:
-            g.sim.step(join=False)
-        for g in env.groups:
-            g.sim.join()
-
     def terms() -> None:  # what _step_on_device computes between the physics and the resets
         s = env.state()
         xy = (s["object_pos"][:, :2] - env.object_xy0).norm(dim=-1)
@@ -111,7 +105,7 @@ def step_breakdown(env: GraspEnv, actions: torch.Tensor, repeats: int = 20) -> d
                      env.cfg.reward)
 
     out: dict[str, object] = {"actions": timed(lambda: env._apply_actions(actions), repeats, dev),
-                              "physics": timed(physics, repeats, dev),
+                              "physics": timed(env.step_physics, repeats, dev),
                               "state_reward": timed(terms, repeats, dev),
                               "observations": timed(env._observations, repeats, dev),
                               "reset_all": timed(lambda: env._reset_where(every), repeats, dev)}
@@ -133,7 +127,7 @@ def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: di
     for i in standin:  # measure the cost of a real network even where none is trained yet
         env.retargeters[i] = random_net(env.groups[i].num_dof, env.device)
     noise = torch.rand(args.steps, num_envs, env.num_actions, device=env.device) * 2 - 1
-    if args.scenario == "grasp":  # hold what the captured grasp holds: each env's last action, a little noise
+    if args.scenario == "grasp":  # the grasp's captured action (below) plus a little noise: hold what it holds
         noise *= GRASP_ACTION_NOISE
     overflow = torch.zeros((), device=env.device)  # world-steps that dropped contacts or constraints
     solver_limit = torch.zeros((), device=env.device)  # share of worlds at the solver's iteration limit, summed
@@ -157,10 +151,7 @@ def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: di
         occupancy = contact_counts(env)
         t0 = time.perf_counter()
         for _ in range(args.steps):
-            for g in env.groups:
-                g.sim.step(join=False)
-            for g in env.groups:
-                g.sim.join()
+            env.step_physics()
         sync(env)
         physics_time = time.perf_counter() - t0
         breakdown = step_breakdown(env, actions(0)) if args.breakdown else None

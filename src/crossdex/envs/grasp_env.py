@@ -358,14 +358,19 @@ class GraspEnv(VecEnv):
         self._obs = obs
         return obs, reward, done, extras
 
+    def step_physics(self) -> None:
+        """``substeps`` physics steps of every hand's model, queued per model (with scene.stream_per_model the hands'
+        kernels overlap), then joined back into torch's stream."""
+        for g in self.groups:
+            g.sim.step(join=False)
+        for g in self.groups:
+            g.sim.join()
+
     def _step_on_device(self, resample: bool) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """Everything a step does on the device, without host syncs: actions, physics, reward, termination,
         resets and the next observations (what ``scene.step_graph`` captures)."""
         self._apply_actions(self.actions)
-        for g in self.groups:  # queued per model; with scene.stream_per_model the hands' kernels overlap
-            g.sim.step(join=False)
-        for g in self.groups:
-            g.sim.join()
+        self.step_physics()
         buffer_log = self.buffers.update()
         self.episode_length_buf += 1
         s = self.state()

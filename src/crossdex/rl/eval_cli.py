@@ -8,9 +8,9 @@ rate per hand; students (``student_<iter>.pt``, from ``make distill``) a ``stude
 ``grasp_start_eval`` JSON, kept out of tables. ``--success-rule forced_lift`` scores with the official code's test
 instead of 30 lifted steps in a row (``make tables`` has a main table for each rule).
 ``--start official`` starts every episode from the official code's start distribution (cfg/starts.yaml) instead of
-the checkpoint's own. ``--env KEY=VALUE`` changes the checkpoint's env settings for this evaluation (e.g. ``arm_rest_pose=[0,0,0.8,0,0,0]``
-or ``friction_range=[0.5,1.5]``: how robust is the policy?); such results name the changes
-(``config.eval_env_overrides``) and are kept out of the tables too.
+the checkpoint's own. ``--env KEY=VALUE`` changes the checkpoint's env settings for this evaluation (e.g.
+``arm_rest_pose=[0,0,0.8,0,0,0]`` or ``friction_range=[0.5,1.5]``: how robust is the policy?); such results name the
+changes (``config.eval_env_overrides``) and are kept out of the tables too.
 """
 
 from __future__ import annotations
