@@ -30,5 +30,5 @@ retarget:   # measured by crossdex.retarget.frames.measure_alignment (docs/retar
   finger_axis: [0.0, -0.046, 0.999]   # palm-link-frame direction palm centre -> middle tip (rest pose)
   palm_normal: [0.265, 0.963, 0.044]   # palm-link-frame direction out of the palm (fingers flex to this side)
 # the scripted power grasp's palm sits 4 cm further back than the other hands' (its long palm; the mug: set-backs
-# 0.08-0.09 m succeed, 0.02-0.07 and 0.10 m do not; docs/training.md, stop 45)
+# 0.08-0.09 m succeed, 0.02-0.07 and 0.10 m do not; docs/training.md, 2026-12-22)
 grasp_set_back: 0.04

@@ -17,7 +17,7 @@ objs=$(.venv/bin/python -c "import sys; from crossdex.objects.catalog import res
 print(*resolve_objects(sys.argv[1].replace(' ', ',')))" "${1:-ycb5}")  # names or a set, through the catalog
 assets="${CROSSDEX_ASSETS:-../shared/assets}" reference="${CROSSDEX_REFERENCE:-../shared/reference}"
 cache="${CROSSDEX_CACHE:-.cache}"
-for p in /.devassets/ /.devnets/ /.devwheels/ /.devkernels/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done
+for p in /.devassets/ /.devnets/ /.devwheels/ /.devkernels/ /.devckpt/ /.devslim/; do grep -qx "$p" .git/info/exclude || echo "$p" >> .git/info/exclude; done
 
 rm -rf .devassets && mkdir -p .devassets/assets/objects/ycb .devassets/cache/objects .devassets/cache/retarget
 cp -r "$assets/robots" "$assets/README.md" "$assets/robots_manifest.json" .devassets/assets/
