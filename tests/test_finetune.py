@@ -153,9 +153,11 @@ def test_missing_retarget_net_is_trained_first(monkeypatch, tmp_path):
     weights = tmp_path / "net-k3-vector.pt"
     monkeypatch.setattr(network, "net_paths", lambda hand, k, objective: (weights, tmp_path / "card.json"))
 
-    def fake_cli(argv):
+    def fake_cli(argv):  # a net and a card recording the current inputs, as the CLI writes them
         calls.append(argv)
         weights.write_bytes(b"trained")
+        fingerprint = network.inputs_fingerprint(network.net_inputs("leap", 3, "vector"))
+        (tmp_path / "card.json").write_text(json.dumps({"inputs_sha256": fingerprint}))
         return 0
 
     monkeypatch.setattr(retarget_cli, "main", fake_cli)

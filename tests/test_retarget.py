@@ -211,7 +211,7 @@ def test_load_errors(tmp_path, monkeypatch):
     monkeypatch.setattr(network, "MODELS_DIR", tmp_path / "models")  # no shipped nets either
     with pytest.raises(AssetError, match="net-k9-dexpilot.pt"):
         load_retarget_net("shadow")
-    bad = tmp_path / "retarget" / "shadow" / "net-k9-dexpilot.pt"
+    bad, _ = save_retarget_net(RetargetNet(load_hand("shadow").num_dof), {}, "shadow")  # a card of current inputs
     bad.write_bytes(b"not a torch file")
     with pytest.raises(AssetError, match="corrupt"):
         load_retarget_net("shadow")

@@ -14,7 +14,7 @@ from crossdex.envs.actions import require_retarget_nets
 from crossdex.errors import AssetError, CrossDexError
 from crossdex.hands import hand_names, load_hand, registry
 from crossdex.paths import CFG_DIR, REPO_ROOT
-from crossdex.retarget import cli, network
+from crossdex.retarget import cli, dataset, network
 from crossdex.retarget.network import RetargetNet, changed_inputs, find_retarget_net, inputs_fingerprint
 from crossdex.retarget.network import load_retarget_net, net_inputs, net_paths, save_retarget_net, shipped_paths
 from crossdex.retarget.publish import publish
@@ -111,6 +111,31 @@ def test_stale_cache_net_falls_back_to_the_shipped_one(store, monkeypatch):
     shutil.rmtree(store / "models")
     choice = find_retarget_net(HAND)
     assert choice.weights is None and choice.stale == (YAML,) and "was built before" in choice.reason
+
+
+def test_cache_net_without_recorded_inputs_is_skipped(store):
+    save_retarget_net(tiny_net(), {}, HAND)
+    publish([HAND])
+    _, card_path = net_paths(HAND)
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({k: v for k, v in card.items() if not k.startswith("inputs")}))
+    choice = find_retarget_net(HAND)
+    assert choice.source == "shipped"
+    shutil.rmtree(store / "models")
+    choice = find_retarget_net(HAND)
+    assert choice.weights is None and "skipped: its card records no inputs" in choice.reason
+
+
+def test_labels_are_relabelled_after_an_input_changes(store, monkeypatch):
+    calls = []
+    label = dataset.label_poses
+    monkeypatch.setattr(dataset, "label_poses", lambda *a, **kw: calls.append(1) or label(*a, **kw))
+    first = dataset.build_dataset(HAND, samples=4)
+    assert first.inputs_sha256 == inputs_fingerprint(net_inputs(HAND))
+    assert dataset.build_dataset(HAND, samples=4).q.equal(first.q) and len(calls) == 1  # from the cache
+    edit_hand_yaml(store, monkeypatch)
+    again = dataset.build_dataset(HAND, samples=4)
+    assert len(calls) == 2 and again.inputs_sha256 == inputs_fingerprint(net_inputs(HAND)) != first.inputs_sha256
 
 
 def test_every_missing_hand_in_one_error(store):

@@ -5,7 +5,9 @@ As CrossDex: ``w ~ U[min, max]`` of the GRAB eigengrasps with ``k`` components,
 :class:`~crossdex.retarget.optimizer.RetargetOptimizer` (CrossDex labelled interpolated random
 walks sequentially; independent labels make the target a function of the pose alone).
 Labelled sets are cached as ``cache_dir("retarget", hand)/data-k<k>-<objective>-n<N>-s<seed>.pt``
-(a dict of tensors, loadable with ``weights_only=True``).
+(a dict of tensors, loadable with ``weights_only=True``) that records the fingerprint of what the labels were
+built from (``inputs_sha256``, :mod:`crossdex.retarget.inputs`) and the optimizer settings; a set recording other
+(or no) inputs or settings is relabelled.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from crossdex.errors import ConfigError
 from crossdex.hands import load_hand
 from crossdex.human import GRAB_KS, load_grab_eigengrasp
 from crossdex.paths import cache_dir
+from crossdex.retarget.inputs import inputs_fingerprint, net_inputs
 from crossdex.retarget.objectives import OBJECTIVES, make_objective
 from crossdex.retarget.optimizer import OptimizerCfg, RetargetOptimizer
 
@@ -53,16 +56,18 @@ class RetargetData:
     cost: torch.Tensor
     label_seconds: float
     optimizer: str = ""  # repr of the OptimizerCfg that made the labels
+    inputs_sha256: str = ""  # inputs_fingerprint(net_inputs(hand, k, objective)) when labelled
 
     def to_dict(self) -> dict:
         return {"hand": self.hand, "k": self.k, "objective": self.objective, "seed": self.seed,
                 "pose45": self.pose45, "q": self.q, "cost": self.cost,
-                "label_seconds": float(self.label_seconds), "optimizer": self.optimizer}
+                "label_seconds": float(self.label_seconds), "optimizer": self.optimizer,
+                "inputs_sha256": self.inputs_sha256}
 
     @classmethod
     def from_dict(cls, d: dict) -> RetargetData:
         return cls(d["hand"], int(d["k"]), d["objective"], int(d["seed"]), d["pose45"], d["q"], d["cost"],
-                   float(d["label_seconds"]), str(d.get("optimizer", "")))
+                   float(d["label_seconds"]), str(d.get("optimizer", "")), str(d.get("inputs_sha256", "")))
 
 
 def _label_worker(args) -> tuple[torch.Tensor, torch.Tensor]:
@@ -113,25 +118,27 @@ def data_path(hand: str, k: int, objective: str, samples: int, seed: int) -> Pat
 def build_dataset(hand: str, k: int = 9, objective: str = "dexpilot", samples: int = 50000, seed: int = 0,
                   cfg: OptimizerCfg | None = None, workers: int = 1, use_cache: bool = True,
                   progress: Callable[[int, int, float], None] | None = None) -> RetargetData:
-    """Sample and label ``samples`` poses (or read them from the cache)."""
+    """Sample and label ``samples`` poses, or read them from the cache if they were labelled from the current
+    inputs (:func:`~crossdex.retarget.inputs.net_inputs`) with the same optimizer settings."""
     load_hand(hand)
     check_k(k)
     if objective not in OBJECTIVES:
         make_objective(objective, 5)  # raises UnknownNameError
     cfg = cfg or OptimizerCfg()
+    fingerprint = inputs_fingerprint(net_inputs(hand, k, objective))  # read before labelling
     path = data_path(hand, k, objective, samples, seed)
     if use_cache and path.is_file():
         try:
             data = RetargetData.from_dict(torch.load(path, weights_only=True))
-            if data.optimizer == repr(cfg):
+            if data.optimizer == repr(cfg) and data.inputs_sha256 == fingerprint:
                 return data
         except Exception:  # a broken cache file is rebuilt
             pass
-        path.unlink(missing_ok=True)  # stale (other optimizer settings) or broken
+        path.unlink(missing_ok=True)  # stale (other inputs or optimizer settings) or broken
     pose45 = sample_poses(samples, k, seed)
     t0 = time.perf_counter()
     q, cost = label_poses(hand, pose45, objective, cfg, workers=workers, progress=progress)
-    data = RetargetData(hand, k, objective, seed, pose45, q, cost, time.perf_counter() - t0, repr(cfg))
+    data = RetargetData(hand, k, objective, seed, pose45, q, cost, time.perf_counter() - t0, repr(cfg), fingerprint)
     if use_cache:
         torch.save(data.to_dict(), path)
     return data

@@ -8,14 +8,13 @@ Trained with MSE and Adam (lr 1e-3, batch 256, 200 epochs), keeping the best val
 
 Files: ``cache_dir("retarget", hand)/net-k<k>-<objective>.pt`` (``state_dict``) and ``.json`` (card), written by
 ``crossdex.retarget.cli``; the repository ships nets in ``models/retarget/<hand>/`` (``--publish``). Every card
-records the sha256 of the net's inputs (:func:`net_inputs`: the hand's YAML, its URDFs, the eigengrasp file, k and
-the objective); :func:`find_retarget_net` picks the file :func:`load_retarget_net` reads: the locally built net,
-else the shipped one, and never one whose card records other inputs than the current ones.
+records the sha256 of the net's inputs (:func:`crossdex.retarget.inputs.net_inputs`: the hand's YAML, its URDFs,
+the eigengrasp file, k and the objective); :func:`find_retarget_net` picks the file :func:`load_retarget_net`
+reads: the locally built net, else the shipped one, and never one whose card records other (or no) inputs.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import time
@@ -27,13 +26,13 @@ import torch
 from torch import nn
 
 from crossdex.errors import AssetError
-from crossdex.hands import load_hand, registry
-from crossdex.human.eigengrasp import grab_eigengrasp_file
+from crossdex.hands import load_hand
 from crossdex.human.skeleton import PoseShapeError
-from crossdex.paths import asset_root, cache_dir, repo_relative
+from crossdex.paths import cache_dir, repo_relative
 from crossdex.retarget.dataset import RetargetData, check_k
+from crossdex.retarget.inputs import changed_inputs, inputs_fingerprint, net_inputs
 from crossdex.retarget.objectives import OBJECTIVES, make_objective
-from crossdex.shipped import MODELS_DIR, file_sha256  # shipped nets: MODELS_DIR/retarget/<hand>/net-k<k>-<obj>.pt
+from crossdex.shipped import MODELS_DIR  # shipped nets: MODELS_DIR/retarget/<hand>/net-k<k>-<obj>.pt
 
 
 class RetargetNet(nn.Module):
@@ -70,40 +69,6 @@ def shipped_paths(hand: str, k: int = 9, objective: str = "dexpilot",
     return d / f"net-k{k}-{objective}.pt", d / f"net-k{k}-{objective}.json"
 
 
-def _file_sha256(path: Path, what: str) -> str:
-    try:
-        return file_sha256(path)
-    except OSError as exc:
-        raise AssetError(f"{what} {path} cannot be read ({exc.strerror or exc}): an input of the retarget net") from exc
-
-
-def net_inputs(hand: str, k: int = 9, objective: str = "dexpilot") -> dict[str, str]:
-    """What a trained network of ``hand`` depends on, input -> sha256: the hand's YAML text (cfg/hands), its arm+hand
-    and hand URDFs (``urdf``, ``hand_urdf``, relative to the asset root), the GRAB eigengrasp file of ``k``
-    (relative to the reference root); then ``k`` and ``objective`` themselves."""
-    cfg = load_hand(hand)
-    yaml = registry.HANDS_DIR / f"{hand}.yaml"
-    inputs = {f"cfg/hands/{hand}.yaml": hashlib.sha256(yaml.read_text().encode()).hexdigest()}
-    for rel in dict.fromkeys((cfg.urdf, cfg.hand_urdf)):
-        inputs[rel] = _file_sha256(asset_root() / rel, "URDF")
-    eigen = grab_eigengrasp_file(k)
-    inputs[f"eigengrasps/{eigen.name}"] = _file_sha256(eigen, "eigengrasp file")
-    return inputs | {"k": str(k), "objective": objective}
-
-
-def inputs_fingerprint(inputs: dict[str, str]) -> str:
-    """The sha256 of :func:`net_inputs` (a card's ``inputs_sha256``)."""
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
-
-
-def changed_inputs(card: dict, inputs: dict[str, str]) -> list[str]:
-    """The inputs that differ between a card's ``inputs`` and ``inputs``; all of them if the card lists none."""
-    recorded = card.get("inputs")
-    if not isinstance(recorded, dict):
-        return list(inputs)
-    return [name for name in dict.fromkeys([*inputs, *recorded]) if recorded.get(name) != inputs.get(name)]
-
-
 @dataclass(frozen=True)
 class NetChoice:
     """Which network file :func:`load_retarget_net` reads, and why (``weights`` None: no usable one)."""
@@ -125,7 +90,8 @@ def _read_card(path: Path) -> dict | None:
 def find_retarget_net(hand: str, k: int = 9, objective: str = "dexpilot") -> NetChoice:
     """The network of ``hand`` to use: the build cache's (a locally built one) unless its card records other inputs
     than the current ones (:func:`net_inputs`), else the shipped one if its card's ``inputs_sha256`` is the
-    current inputs' fingerprint. A cache card without ``inputs_sha256`` (older builds) is trusted."""
+    current inputs' fingerprint. A cache net whose card records no ``inputs_sha256`` is skipped too: nothing says
+    what it was built from."""
     load_hand(hand)  # UnknownNameError for unknown hands
     current: dict[str, str] = {}
 
@@ -138,12 +104,13 @@ def find_retarget_net(hand: str, k: int = 9, objective: str = "dexpilot") -> Net
     weights, card_path = net_paths(hand, k, objective)
     if weights.is_file():
         card = _read_card(card_path) or {}
-        if "inputs_sha256" not in card:
-            return NetChoice(weights, "cache", f"built here ({repo_relative(weights)}; its card records no inputs)")
-        if card["inputs_sha256"] == fingerprint():
+        if card.get("inputs_sha256") == fingerprint():
             return NetChoice(weights, "cache", f"built here from the current inputs ({repo_relative(weights)})")
-        stale += changed_inputs(card, current)
-        notes.append(f"{repo_relative(weights)} was built before {', '.join(stale)} changed")
+        if "inputs_sha256" in card:
+            stale += changed_inputs(card, current)
+            notes.append(f"{repo_relative(weights)} was built before {', '.join(stale)} changed")
+        else:
+            notes.append(f"{repo_relative(weights)} is skipped: its card records no inputs")
     else:
         notes.append(f"{repo_relative(weights)} not found")
     weights, card_path = shipped_paths(hand, k, objective)
