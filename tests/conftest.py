@@ -1,11 +1,20 @@
-"""Shared fixtures: compiled scenes are cached per session (compiling is the slow part)."""
+"""Shared fixtures: compiled scenes are cached per session (compiling is the slow part). Whatever a test writes
+with default paths goes to a temporary output root (``CROSSDEX_OUT``), never into the checkout's runs/."""
 
 from __future__ import annotations
 
+import atexit
 import functools
 import importlib.util
+import os
+import shutil
+import tempfile
 from pathlib import Path
 from types import ModuleType
+
+TEST_OUTPUT_ROOT = tempfile.mkdtemp(prefix="crossdex-test-out-")
+os.environ["CROSSDEX_OUT"] = TEST_OUTPUT_ROOT
+atexit.register(shutil.rmtree, TEST_OUTPUT_ROOT, ignore_errors=True)
 
 import crossdex  # noqa: F401  (first: it picks MuJoCo's headless GL backend before mujoco is imported)
 import mujoco

@@ -1,4 +1,5 @@
-"""The README's first command: tools/demo.py in a fresh process writes a result JSON and a rendered image."""
+"""The README's first command: tools/demo.py in a fresh process writes a result JSON and a rendered image into the
+local output root, and leaves the checkout as it was."""
 
 from __future__ import annotations
 
@@ -13,18 +14,31 @@ from PIL import Image
 from crossdex.paths import REPO_ROOT
 
 
-def test_demo_writes_result_and_image(tmp_path):
-    image = tmp_path / "demo.png"
+# Where a command with default paths could write into the checkout: the published results and images, the tables,
+# the shipped models and the default output root.
+PUBLISHED_PATHS = ("docs/results", "docs/img", "docs/results.md", "models", "runs")
+
+
+def checkout_status() -> str:
+    """What git sees in the published paths, ignored files included (a new file in runs/ shows here too)."""
+    return subprocess.run(["git", "status", "--porcelain", "--ignored", "--untracked-files=all", "--",
+                           *PUBLISHED_PATHS], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
+
+
+def test_demo_writes_result_and_image_locally(tmp_path):
+    before = checkout_status()
     run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--envs", "4", "--steps", "3",
-                          "--object", "054_softball", "--image", str(image), "--out-dir", str(tmp_path)],
-                         capture_output=True, text=True, timeout=900)
+                          "--object", "054_softball"], capture_output=True, text=True, timeout=900,
+                         env={**os.environ, "CROSSDEX_OUT": str(tmp_path)})
     assert run.returncode == 0, run.stderr[-2000:]
-    [result] = tmp_path.glob("demo-allegro-054_softball-*.json")
+    assert checkout_status() == before
+    [result] = (tmp_path / "results").glob("demo-allegro-054_softball-*.json")
     record = json.loads(result.read_text())
     assert record["kind"] == "demo" and record["metrics"]["envs"] == 4 and record["metrics"]["env_steps_per_s"] > 0
     if ctypes.util.find_library("EGL") is None and not os.environ.get("DISPLAY"):  # no OpenGL: said, not hidden
         assert record["metrics"]["image"] is None and "image skipped" in run.stdout
         return
+    image = tmp_path / "img" / "demo.png"
     assert record["metrics"]["image"] == str(image), run.stdout[-2000:]
     pixels = Image.open(image).convert("RGB")
     assert pixels.size == (640, 480) and len(set(pixels.getdata())) > 50  # a real picture, not a blank frame

@@ -3,7 +3,7 @@
 
     python tools/build_objects.py [--objects all|ycb5|a,b] [--jobs 2] [--force] [--method coacd|hull]
 
-Prints per-object time and piece count; writes docs/results/objects_build-<date>.json.
+Prints per-object time and piece count; writes runs/results/objects_build-<n>objects-<date>.json.
 Cached objects (same parameters and mesh) are skipped, so an interrupted build resumes.
 """
 
@@ -11,11 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import datetime as dt
-import json
 import os
-import shlex
-import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -23,18 +19,7 @@ from pathlib import Path
 
 from crossdex.errors import CrossDexError
 from crossdex.objects.catalog import DecomposeCfg, load_mesh, load_objects_cfg, resolve_objects
-from crossdex.paths import REPO_ROOT
-
-
-def _commit() -> str:
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True)
-        if head.returncode != 0:
-            return "none"
-        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=REPO_ROOT, capture_output=True, text=True)
-        return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except OSError:
-        return "none"
+from crossdex.results import write_result
 
 
 def _work(name: str, cfg: DecomposeCfg, force: bool) -> tuple[str, int, float, bool]:
@@ -57,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--force", action="store_true", help="ignore the cache")
     ap.add_argument("--method", choices=["coacd", "hull"], default=None, help="override decompose.method")
     ap.add_argument("--cfg", type=Path, default=None, help="objects config (default cfg/objects.yaml)")
-    ap.add_argument("--out", type=Path, default=REPO_ROOT / "docs" / "results", help="summary folder")
+    ap.add_argument("--out", type=Path, default=None, help="summary folder (runs/results)")
     args = ap.parse_args(argv)
     try:
         cfg = load_objects_cfg(args.cfg)
@@ -94,35 +79,24 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {name:28s} {count:2d} pieces {sec:7.1f} s{tag}   [{len(pieces)}/{len(names)}]", flush=True)
     wall = time.perf_counter() - t0
 
-    now = dt.datetime.now(dt.timezone.utc).astimezone()
     counts = sorted(pieces.values())
-    summary = {
-        "kind": "objects_build",
-        "command": shlex.join([Path(sys.argv[0]).as_posix(), *(sys.argv[1:] if argv is None else argv)]),
-        "commit": _commit(),
-        "device": "cpu",
-        "date": now.isoformat(timespec="seconds"),
-        "wall_s": round(wall, 1),
-        "metrics": {
-            "objects": len(pieces),
-            "total_pieces": sum(counts),
-            "pieces_min_median_max": [counts[0], counts[len(counts) // 2], counts[-1]] if counts else [],
-            "pieces_per_object": dict(sorted(pieces.items())),
-            "seconds_per_object": dict(sorted(seconds.items())),
-            "cached_objects": sorted(cached),
-            "failed": failed,
-            "jobs": jobs,
-            "cpu_count": os.cpu_count(),
-        },
-        "config": {"params": dataclasses.asdict(dcfg)},
+    metrics = {
+        "objects": len(pieces),
+        "total_pieces": sum(counts),
+        "pieces_min_median_max": [counts[0], counts[len(counts) // 2], counts[-1]] if counts else [],
+        "pieces_per_object": dict(sorted(pieces.items())),
+        "seconds_per_object": dict(sorted(seconds.items())),
+        "cached_objects": sorted(cached),
+        "failed": failed,
+        "jobs": jobs,
+        "cpu_count": os.cpu_count(),
     }
     print(f"{len(pieces)} objects, {sum(counts)} pieces, wall {wall:.1f} s")
     if pieces and len(cached) == len(pieces):  # keep the measured summary of the run that built them
         print("everything was cached: summary not written (use --force to rebuild and time)")
     elif pieces:
-        args.out.mkdir(parents=True, exist_ok=True)
-        out = args.out / f"objects_build-{now.date().isoformat()}.json"
-        out.write_text(json.dumps(summary, indent=2) + "\n")
+        out = write_result("objects_build", f"{len(pieces)}objects", metrics, {"params": dataclasses.asdict(dcfg)},
+                           device="cpu", wall_s=wall, out_dir=args.out)
         print(f"summary -> {out}")
     return 1 if failed else 0
 

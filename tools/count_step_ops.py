@@ -98,7 +98,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=20, help="counted steps (after 5 uncounted ones)")
     p.add_argument("--episode-length", type=int, default=16, help="short, so that resets are counted too")
     p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE", help="env config overrides")
-    p.add_argument("--results-dir", default="docs/results")
+    p.add_argument("--results-dir", default=None)
     args = p.parse_args()
     t0 = time.perf_counter()
     cfg = load_env_cfg(num_envs=args.envs, hands=args.hands.split(","), objects=[args.object], device="cpu",

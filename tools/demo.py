@@ -2,7 +2,8 @@
 
 1. convex-decomposes the object with CoACD (cached) and compiles the hand's scene;
 2. runs ``--envs`` worlds of MuJoCo Warp on device "cpu" for ``--steps`` control steps with random actions;
-3. writes ``docs/results/demo-<hand>-<object>-<date>.json`` (throughput, reward terms) and ``docs/img/demo.png``.
+3. writes ``runs/results/demo-<hand>-<object>-<date>.json`` (throughput, reward terms) and ``runs/img/demo.png``
+   (``make publish FILES=runs/img/demo.png`` makes it the README's image).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import torch
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import run_command
 from crossdex.objects import decompose
-from crossdex.paths import REPO_ROOT
+from crossdex.paths import output_dir
 from crossdex.render import render_frame, save_png
 from crossdex.results import write_result
 
@@ -29,8 +30,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--object", default="025_mug")
     p.add_argument("--envs", type=int, default=16)
     p.add_argument("--steps", type=int, default=60)
-    p.add_argument("--image", type=Path, default=REPO_ROOT / "docs" / "img" / "demo.png")
-    p.add_argument("--out-dir", type=Path, default=None, help="where the result JSON goes (default docs/results)")
+    p.add_argument("--image", type=Path, default=output_dir("img", "demo.png"))
+    p.add_argument("--out-dir", type=Path, default=None, help="where the result JSON goes (default runs/results)")
     args = p.parse_args(argv)
     t0 = time.time()
     pieces = decompose(args.object)

@@ -1,6 +1,6 @@
 """Draw the first three GRAB (k=9) eigengrasps at min / mean / max on the default skeleton.
 
-Usage: ``python tools/plot_eigengrasps.py [--out docs/img/eigengrasps.png]``
+Usage: ``python tools/plot_eigengrasps.py [--out runs/img/eigengrasps.png]``
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from crossdex.errors import run_command  # noqa: E402
+from crossdex.paths import output_dir  # noqa: E402
 from crossdex.human import forward_kinematics, load_grab_eigengrasp  # noqa: E402
 from crossdex.human.skeleton import FINGERS, MANO_KEYPOINT_NAMES, default_skeleton  # noqa: E402
 
@@ -46,7 +47,7 @@ def draw(ax, kp: np.ndarray, rest: np.ndarray, elev: float = 20.0, azim: float =
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    default = Path(__file__).resolve().parents[1] / "docs" / "img" / "eigengrasps.png"
+    default = output_dir("img", "eigengrasps.png")
     parser.add_argument("--out", type=Path, default=default)
     args = parser.parse_args()
     eg = load_grab_eigengrasp(9)

@@ -1,6 +1,6 @@
 """Learning curve of a teacher run from its tensorboard events: success per hand and reward terms vs samples.
 
-    python tools/plot_learning_curve.py runs/teacher/025_mug [--out docs/img/teacher_curve-025_mug.png]
+    python tools/plot_learning_curve.py runs/teacher/025_mug [--out runs/img/teacher_curve-025_mug.png]
 
 Reads every ``events.out.tfevents.*`` under the run folder (a resumed run adds files; later steps win), so the
 curve spans all sessions of the run. Samples per iteration come from ``--samples-per-iter`` (envs x steps per
@@ -19,8 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from crossdex.errors import run_command  # noqa: E402
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
+from crossdex.paths import output_dir  # noqa: E402
 
 
 def read_scalars(run_dir: Path) -> dict[str, dict[int, float]]:
@@ -75,7 +74,7 @@ def plot(scalars: dict[str, dict[int, float]], samples_per_iter: int, title: str
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir", type=Path)
-    p.add_argument("--out", type=Path, default=None, help="default: docs/img/teacher_curve-<run folder name>.png")
+    p.add_argument("--out", type=Path, default=None, help="default: runs/img/teacher_curve-<run folder name>.png")
     p.add_argument("--samples-per-iter", type=int, default=8192 * 8)
     p.add_argument("--smooth", type=int, default=10, help="moving-average window in iterations")
     args = p.parse_args(argv)
@@ -84,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     scalars = read_scalars(args.run_dir)
     if not any(t.startswith("Success/") for t in scalars):
         sys.exit(f"{args.run_dir}: no Success/<hand> scalars in the event files (is it a teacher run?)")
-    out = args.out or REPO_ROOT / "docs" / "img" / f"teacher_curve-{args.run_dir.name}.png"
+    out = args.out or output_dir("img", f"teacher_curve-{args.run_dir.name}.png")
     print(plot(scalars, args.samples_per_iter, args.run_dir.name, out, args.smooth))
 
 

@@ -1,6 +1,6 @@
 """Eigengrasp -> human skeleton -> retargeted robot hand, one figure per hand (docs/img/retarget_<hand>.png).
 
-Usage: ``python tools/plot_retarget.py [--hand all] [--out-dir docs/img]``
+Usage: ``python tools/plot_retarget.py [--hand all] [--out-dir runs/img]``
 
 Top row: the human hand (default skeleton) for a few GRAB k=9 eigengrasp coordinates, scaled by the
 hand's ``retarget.scale``; bottom row: the robot hand retargeted by the DexPilot optimizer (solid)
@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from crossdex.errors import run_command  # noqa: E402
+from crossdex.paths import output_dir  # noqa: E402
 from crossdex.hands import load_hand, resolve_hands  # noqa: E402
 from crossdex.human import forward_kinematics, load_grab_eigengrasp  # noqa: E402
 from crossdex.human.skeleton import FINGERS, MANO_KEYPOINT_NAMES  # noqa: E402
@@ -127,7 +128,7 @@ def plot_hand(hand: str, out_dir: Path) -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hand", default="all")
-    parser.add_argument("--out-dir", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "img")
+    parser.add_argument("--out-dir", type=Path, default=output_dir("img"))
     args = parser.parse_args()
     torch.set_num_threads(1)
     for hand in resolve_hands(args.hand):

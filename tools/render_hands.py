@@ -1,4 +1,5 @@
-"""Render each hand on the RM65 arm over the table with a box: docs/img/hands/<hand>.png and a montage."""
+"""Render each hand on the RM65 arm over the table with a box: runs/img/hands/<hand>.png and a montage
+(``make publish FILES="runs/img/hands/*.png"`` puts them into docs/img/hands/)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 
 from crossdex.errors import run_command
 from crossdex.hands import hand_names
-from crossdex.paths import REPO_ROOT
+from crossdex.paths import output_dir
 from crossdex.render import SHOWCASE_ARM_POSE, render_frame, save_png
 from crossdex.scene.builder import ARM_JOINTS, build_scene_spec
 from crossdex.scene.config import load_scene_cfg
@@ -30,12 +31,12 @@ def render_hand(hand: str, obj: str) -> np.ndarray:
     return render_frame(m, d, camera="closeup")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--hands", default="all")
     parser.add_argument("--object", default="box")
-    parser.add_argument("--out", default=str(REPO_ROOT / "docs" / "img" / "hands"))
-    args = parser.parse_args()
+    parser.add_argument("--out", default=str(output_dir("img", "hands")))
+    args = parser.parse_args(argv)
     hands = hand_names() if args.hands == "all" else args.hands.split(",")
     images = []
     for hand in hands:

@@ -4,6 +4,9 @@
 * ``CROSSDEX_REFERENCE``: reference data (eigengrasps/); default ``../shared/reference`` beside the repo.
 * ``CROSSDEX_CACHE``: build outputs (compiled MJCF, convex pieces, point clouds, trained nets);
   default ``.cache/`` inside the repo (git-ignored).
+* ``CROSSDEX_OUT``: what runs produce (run folders, result JSONs, images, tables); default ``runs/`` inside the repo
+  (git-ignored). The published copies live in ``docs/results/`` and ``docs/img/`` and change only through
+  ``make publish`` and the ``PUBLISH=1`` targets.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from crossdex.errors import AssetError
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 CFG_DIR = REPO_ROOT / "cfg"
+PUBLISHED_RESULTS_DIR = REPO_ROOT / "docs" / "results"
+PUBLISHED_IMG_DIR = REPO_ROOT / "docs" / "img"
 
 ASSET_SOURCES = (
     "robot URDFs and hand meshes: github.com/dexsuite/dex-urdf (robots/hands); "
@@ -55,6 +60,12 @@ def cache_dir(*parts: str) -> Path:
     path = _dir_from_env("CROSSDEX_CACHE", REPO_ROOT / ".cache").joinpath(*parts)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def output_dir(*parts: str) -> Path:
+    """A folder under the local output root (``CROSSDEX_OUT``, default ``<repo>/runs``), not created: runs, result
+    JSONs (``results/``), images (``img/``) and tables go here unless they are published."""
+    return _dir_from_env("CROSSDEX_OUT", REPO_ROOT / "runs").joinpath(*parts)
 
 
 def repo_relative(path: str | os.PathLike) -> str:

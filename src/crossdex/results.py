@@ -1,4 +1,5 @@
-"""Result files: one JSON per measured run under docs/results/ (fields in ../shared/docs/results.md)."""
+"""Result files: one JSON per measured run (fields in docs/results-format.md), written to the local output folder
+(``runs/results/``, :func:`crossdex.paths.output_dir`); ``make publish`` copies chosen ones into docs/results/."""
 
 from __future__ import annotations
 
@@ -11,9 +12,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from crossdex.paths import REPO_ROOT
+from crossdex.errors import CrossDexError
+from crossdex.paths import REPO_ROOT, output_dir
 
-RESULTS_DIR = REPO_ROOT / "docs" / "results"
+# What every result file holds (docs/results-format.md).
+RESULT_FIELDS = ("kind", "command", "commit", "device", "date", "wall_s", "metrics", "config")
 
 
 def git_commit() -> str:
@@ -63,7 +66,7 @@ def write_result(kind: str, what: str, metrics: dict[str, Any], config: dict[str
         "metrics": metrics,
         "config": config,
     }
-    out_dir = RESULTS_DIR if out_dir is None else Path(out_dir)
+    out_dir = output_dir("results") if out_dir is None else Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     return _write_new(out_dir, f"{kind}-{what}-{now.strftime('%Y%m%dT%H%M%S')}",
                       json.dumps(record, indent=2, default=str) + "\n")
@@ -85,3 +88,19 @@ def _write_new(out_dir: Path, stem: str, text: str) -> Path:
         raise FileExistsError(f"{out_dir}: 999 results named {stem}*.json")
     finally:
         tmp.unlink()
+
+
+def read_result(path: Path) -> dict[str, Any]:
+    """A result file's record; a :class:`CrossDexError` naming the file and what is wrong when it is not valid JSON
+    or lacks one of :data:`RESULT_FIELDS`."""
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CrossDexError(f"{path}: not a readable result JSON ({str(exc).splitlines()[0][:80]})") from None
+    missing = [f for f in RESULT_FIELDS if not isinstance(record, dict) or f not in record]
+    if missing:
+        raise CrossDexError(f"{path}: not a result file, it lacks {', '.join(missing)} (every result has "
+                            f"{', '.join(RESULT_FIELDS)})")
+    if not isinstance(record["metrics"], dict) or not isinstance(record["config"], dict):
+        raise CrossDexError(f"{path}: metrics and config must be objects")
+    return record

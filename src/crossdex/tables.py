@@ -125,10 +125,12 @@ class Result:
                 if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)}
 
 
-def load_results(folder: Path) -> tuple[list[Result], dict[str, str]]:
-    """Every ``*.json`` under ``folder`` (recursively); unreadable ones come back as ``{name: reason}``."""
+def load_results(folders: Path | Sequence[Path]) -> tuple[list[Result], dict[str, str]]:
+    """Every ``*.json`` under ``folders`` (one or several, recursively); unreadable ones come back as
+    ``{name: reason}``."""
     results, skipped = [], {}
-    for path in sorted(Path(folder).rglob("*.json")):
+    folders = [folders] if isinstance(folders, (str, os.PathLike)) else folders
+    for path in sorted(p for folder in folders for p in Path(folder).rglob("*.json")):
         try:
             data = json.loads(path.read_text())
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -751,11 +753,12 @@ def render(tables: dict[str, Table], source: str, count: int) -> str:
     return "\n".join(head) + "\n" + "\n".join(t.markdown() for t in tables.values())
 
 
-def write_tables(results_dir: Path, out: Path) -> tuple[Path, dict[str, Table]]:
-    """Read ``results_dir``, write the Markdown tables to ``out`` (atomically) and return them."""
-    results, skipped = load_results(results_dir)
+def write_tables(results_dirs: Sequence[Path], out: Path) -> tuple[Path, dict[str, Table]]:
+    """Read the result folders, write the Markdown tables to ``out`` (atomically) and return them."""
+    results, skipped = load_results(results_dirs)
     tables = build_tables(results, skipped)
-    text = render(tables, repo_relative(results_dir), len(results) + len(skipped))
+    source = "` and `".join(repo_relative(d) for d in results_dirs)
+    text = render(tables, source, len(results) + len(skipped))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")

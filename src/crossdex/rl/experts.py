@@ -15,11 +15,10 @@ from tensordict import TensorDict
 
 from crossdex.config import read_yaml
 from crossdex.errors import ConfigError
-from crossdex.paths import CFG_DIR, REPO_ROOT
+from crossdex.paths import CFG_DIR, REPO_ROOT, output_dir
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.config import load_train_cfg
 
-DEFAULT_RUNS = REPO_ROOT / "runs" / "teacher"
 # Env settings a teacher and the student env must share (the policy observation and the action space).
 SHARED_ENV_KEYS = ("action_mode", "num_eigengrasps", "retarget_objective", "obs_hand_dof", "obs_embodiment_label",
                    "obs_mount_offset")
@@ -35,7 +34,7 @@ def find_experts(objects: list[str], registry: Path | None = None, runs: Path | 
         if unknown:
             raise ConfigError(f"{path}: unknown key {unknown[0]!r}; valid keys: experts")
         table = {str(k): Path(v) for k, v in (data.get("experts") or {}).items()}
-    runs = DEFAULT_RUNS if runs is None else runs
+    runs = output_dir("teacher") if runs is None else runs
     found, missing = {}, []
     for obj in objects:
         ckpt = table.get(obj)

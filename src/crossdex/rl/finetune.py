@@ -34,7 +34,7 @@ from crossdex.config import from_dict, read_yaml
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import load_hand
-from crossdex.paths import CFG_DIR, REPO_ROOT
+from crossdex.paths import CFG_DIR, output_dir
 from crossdex.results import write_result
 from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
@@ -232,7 +232,7 @@ def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
     if kl_coef < 0:
         raise ConfigError(f"--kl-coef {kl_coef} must be >= 0")
     objects = resolve_objects_arg(args.object, saved_env)
-    run_dir = args.run_dir or REPO_ROOT / "runs" / "finetune" / run_tag(args.hand, method, objects)
+    run_dir = args.run_dir or output_dir("finetune") / run_tag(args.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
     settings, scene_settings = env_settings(saved_env)
     settings = with_env_overrides(settings, args.env)  # a bad one fails before anything is built

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from crossdex.errors import ConfigError, run_command
 from crossdex.objects.catalog import resolve_scene_objects
-from crossdex.paths import REPO_ROOT
+from crossdex.paths import output_dir
 
 OWN_FLAGS = ("--object", "--run-dir")  # set per object here
 
@@ -28,7 +28,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                                 allow_abbrev=False)
     p.add_argument("--objects", required=True, help="comma-separated YCB names or a set such as ycb5 (or 'box')")
-    p.add_argument("--runs-root", type=Path, default=REPO_ROOT / "runs" / "teacher",
+    p.add_argument("--runs-root", type=Path, default=output_dir("teacher"),
                    help="each object's run folder is <runs-root>/<object>")
     args, teacher_args = p.parse_known_args(argv)
     for flag in OWN_FLAGS:

@@ -23,7 +23,7 @@ from crossdex.envs import GraspEnv
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
-from crossdex.paths import REPO_ROOT
+from crossdex.paths import output_dir
 from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
@@ -150,7 +150,7 @@ def main(argv: list[str] | None = None) -> dict:
     hands = resolve_hands(args.hands)
     objects = resolve_scene_objects(args.objects)
     tag = args.objects if args.objects in ("all", "ycb5") else f"{len(objects)}obj"
-    run_dir = args.run_dir or REPO_ROOT / "runs" / "student" / tag
+    run_dir = args.run_dir or output_dir("student", tag)
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = find_experts(objects, args.experts, args.teacher_runs)
     settings = _env_settings(checkpoints)

@@ -24,7 +24,7 @@ from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.config import OWN_START, start_settings, start_values
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands, test_hand_names
-from crossdex.paths import REPO_ROOT
+from crossdex.paths import output_dir
 from crossdex.results import write_result
 from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
@@ -221,7 +221,7 @@ def main(argv: list[str] | None = None) -> dict:
     args.device = distributed.rank_device(args.device, info)
     backend = distributed.check_backend(args.dist_backend or distributed.default_backend(args.device), args.device)
     hands = resolve_hands(args.hands)
-    run_dir = args.run_dir or REPO_ROOT / "runs" / "teacher" / args.object
+    run_dir = args.run_dir or output_dir("teacher", args.object)
     created = info.is_main and not run_dir.exists()
     if info.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
