@@ -17,7 +17,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget teacher teachers distill finetune tables eval bench render device-pack clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget hand-check teacher teachers distill finetune tables eval bench render device-pack clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -58,6 +58,9 @@ assets: $(STAMP)
 
 retarget: $(STAMP)
 	$(BIN)/python -m crossdex.retarget.cli --hand $(HAND)
+
+hand-check: $(STAMP)   # URDF sanity report of HAND (masses, inertias, centres of mass, joint limits, mimics)
+	$(BIN)/python -m crossdex.hands.check $(HAND)
 
 # GPUS=N > 1: one process per GPU through torchrun (docs/multi-gpu.md); NVLink multicast stays off.
 TEACHER_PY = $(if $(filter-out 1,$(GPUS)),NCCL_NVLS_ENABLE=0 $(BIN)/python -m torch.distributed.run --standalone \

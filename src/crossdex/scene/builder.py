@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from crossdex.hands import FINGER_ORDER, HandCfg, load_hand
+from crossdex.hands.check import warn_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.scene.urdf import urdf_spec
 
@@ -177,6 +178,7 @@ def build_scene_spec(hand: str | HandCfg, obj: str | None = None, cfg: SceneCfg 
     """The full scene of ``hand`` on the arm, with object ``obj`` (a YCB name, ``"box"``, or None)."""
     hand = load_hand(hand) if isinstance(hand, str) else hand
     cfg = load_scene_cfg() if cfg is None else cfg
+    warn_hand(hand)  # implausible URDF values, once per hand (crossdex.hands.check)
     spec = urdf_spec(hand.urdf_path)
     spec.modelname = f"rm65_{hand.name}"
     base = spec.worldbody.first_body()
