@@ -11,7 +11,7 @@ retarget_objective: dexpilot             # which trained retarget network to loa
 allow_standin_retarget: false            # true: fall back to a linear stand-in when no network exists (tests)
 action_moving_average: 0.1               # targets = a * new + (1 - a) * previous, arm and hand (official CrossDex: 0.1)
 arm_action: absolute                     # absolute: arm targets scaled to the joint limits (paper); delta: each step
-                                         # adds arm_delta_scale * a to the arm targets (no smoothing; docs/training.md);
+                                         # adds arm_delta_scale * a to the arm targets (no smoothing; docs/findings.md);
                                          # cartesian: a is a palm twist in the arm base frame, through damped least
                                          # squares to joint steps (no smoothing; crossdex.envs.arm_control)
 arm_delta_scale: 0.05                    # rad per control step at arm action 1 (arm_action: delta); the largest
@@ -38,7 +38,7 @@ success_rule: consecutive                # consecutive: success_steps lifted ste
 fall_height: 0.2                         # object base below this height -> terminated (table top 0.3)
 arm_rest_pose: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # rad, the arm's start before its noise (zero: the official
                                          # code, arm stretched and near-singular for the palm; [0, 0, 0.8, 0, 0, 0]
-                                         # bends the elbow, palm over the table: docs/training.md)
+                                         # bends the elbow, palm over the table: docs/findings.md)
 reset_arm_noise: 0.2                     # rad, uniform, around arm_rest_pose
 reset_arm_noise_unit: rad                # rad: uniform within +-reset_arm_noise rad; range: each joint uniform
                                          # in reset_arm_noise x [lower, upper] of its limits (official CrossDex code,
@@ -60,6 +60,6 @@ reward:
   object_point: com                      # distances and H from the object's centre of mass ("base": frame origin)
   lift_bonus: near                       # r_height's 1/(|H-0.6|+1): near = whenever the hand is near (the paper's
                                          # formula); at_goal = only within 5 cm of the goal height (official code)
-  fall_penalty: 0.0                      # subtracted when the object falls off the table (paper: none; docs/training.md)
+  fall_penalty: 0.0                      # subtracted when the object falls off the table (paper: none; docs/findings.md)
   max_horizontal_offset: null            # m: object farther than this in xy from its start -> r_height 0, not lifted
                                          # (official code: 0.4; null: no limit, the paper's text)

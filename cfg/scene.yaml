@@ -29,7 +29,7 @@ arm_collision: false               # arm links collide with table and object
 hand_collision: mesh                # mesh: convex hulls of the hand's link meshes; primitive: a box (rigid palm links)
                                     # or capsule (jointed finger links) fitted to each mesh (cheaper collisions)
 maxhullvert: 32                     # cap on convex-hull vertices of mesh collision geoms
-friction: [2.0, 0.005, 0.0001]      # sliding, torsional, rolling; 2.0: a lifted grasp holds (docs/training.md)
+friction: [2.0, 0.005, 0.0001]      # sliding, torsional, rolling; 2.0: a lifted grasp holds (docs/findings.md)
 contact_solref: [0.01, 1.0]          # stiffer than MuJoCo's default 0.02 (>= 2 * timestep)
 contact_solimp: [0.95, 0.99, 0.001, 0.5, 2.0]
 # MuJoCo Warp buffers, per world (see docs/scene.md).

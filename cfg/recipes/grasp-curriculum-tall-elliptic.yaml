@@ -1,5 +1,5 @@
 # grasp-curriculum-tall with elliptic friction cones (MuJoCo's default is pyramidal, as is cfg/scene.yaml): the
-# mustard bottle's scripted side grasp, lifted, holds far more often with them (docs/scene.md; docs/training.md,
+# mustard bottle's scripted side grasp, lifted, holds far more often with them (docs/scene.md; docs/findings.md,
 # 2026-12-22), and grasp-curriculum-tall itself (pyramidal) trained a bottle teacher that never succeeded (425 it,
 # docs/results.md).
 # `train_teacher --recipe grasp-curriculum-tall-elliptic`.

@@ -1,4 +1,4 @@
-# The recipe of the H200 mug teacher (docs/training.md, 2026-12-20), not the paper's: `make teacher OBJ=025_mug
+# The recipe of the H200 mug teacher (docs/findings.md, 2026-12-21), not the paper's: `make teacher OBJ=025_mug
 # RECIPE=grasp-curriculum` or `train_teacher --recipe grasp-curriculum`. Keys of --env/--scene/--ppo on the command
 # line win over these (a whole key each: a `reward={...}` there replaces the reward below). Half of the resets start
 # from states captured along a scripted grasp (`tools/capture_start_states.py --object <obj>` first: the stages are
