@@ -17,7 +17,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget hand-check teacher teachers distill finetune tables eval bench render device-pack clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget hand-check teacher teachers distill finetune tables publish eval bench render device-pack clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -89,8 +89,12 @@ finetune: $(STAMP)
 		$(if $(filter command line,$(origin ITERS)),--iters $(ITERS),) \
 		--envs $(ENVS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES)
 
-tables: $(STAMP)
-	$(BIN)/python tools/make_tables.py
+tables: $(STAMP)   # published + local results -> runs/results.md; PUBLISH=1: docs/results alone -> docs/results.md
+	$(BIN)/python tools/make_tables.py $(if $(PUBLISH),--publish,)
+
+publish: $(STAMP)   # copy local result JSONs and images (FILES="runs/results/x.json runs/img/demo.png") into docs/
+	@test -n "$(FILES)" || (echo "make publish needs FILES=\"runs/results/<file>.json runs/img/<image>.png ...\"" && exit 2)
+	$(BIN)/python tools/publish.py $(FILES)
 
 eval: $(STAMP)
 	@test -n "$(CKPT)" || (echo "make eval needs CKPT=path/to/model_<iter>.pt" && exit 2)
