@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from crossdex.errors import ConfigError, UnknownNameError
-from crossdex.hands import hand_names, load_hand
+from crossdex.hands.slots import LABEL_WIDTH, MAX_HAND_DOF
 from crossdex.rl.baselines import (
     ablation_values,
     add_method_args,
@@ -20,7 +20,6 @@ from crossdex.rl.baselines import (
 )
 
 HANDS = ["allegro", "ability"]
-MAX_DOF = max(load_hand(h).num_dof for h in hand_names())
 
 
 def _env(**overrides):
@@ -95,12 +94,12 @@ def test_every_method_builds_an_env_and_trains_one_iteration(method):
     over = method_overrides(method)
     env = _env(**over)
     k = env.cfg.num_eigengrasps
-    num_actions = 6 + (k if over["action_mode"] == "eigengrasp" else MAX_DOF)
-    extra = MAX_DOF * over["obs_hand_dof"] + len(hand_names()) * over["obs_embodiment_label"]
+    num_actions = 6 + (k if over["action_mode"] == "eigengrasp" else MAX_HAND_DOF)
+    extra = MAX_HAND_DOF * over["obs_hand_dof"] + LABEL_WIDTH * over["obs_embodiment_label"]
     assert env.num_actions == num_actions
     assert env.get_observations()["policy"].shape == (8, 6 + 15 + 7 + num_actions + extra)
     if over["obs_embodiment_label"]:  # the label tells the two hands apart
-        label = env.get_observations()["policy"][:, -len(hand_names()):]
+        label = env.get_observations()["policy"][:, -LABEL_WIDTH:]
         assert not torch.equal(label[0], label[-1])
     torch.manual_seed(0)
     runner = CrossDexRunner(env, load_train_cfg(8), log_dir=None, device="cpu")

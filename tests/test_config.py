@@ -9,6 +9,7 @@ import pytest
 
 import crossdex.config as config
 from crossdex.errors import ConfigError
+from crossdex.hands import hand_names
 
 
 def test_cfg_defaults_are_read_once_other_files_every_time(tmp_path, monkeypatch):
@@ -38,7 +39,7 @@ def test_missing_or_non_mapping_yaml_is_a_one_line_error(tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["--object", "025_mugg"], "error: unknown object '025_mugg'; valid: 004_sugar_box"),
-    (["--object", "025_mug", "--hands", "leapp"], "error: unknown hand 'leapp'; valid: ability, allegro"),
+    (["--object", "025_mug", "--hands", "leapp"], f"error: unknown hand 'leapp'; valid: {', '.join(hand_names())}"),
     (["--object", "025_mug", "--env", "bogus_key=1"], "error: cfg/env.yaml: unknown key 'bogus_key'; valid keys:"),
 ])
 def test_command_with_bad_input_exits_with_one_error_line(argv, message):

@@ -1,4 +1,4 @@
-"""The six hands on the RM65 arm: compile, counts, kinematics, couplings, contacts, errors."""
+"""Every registered hand on the RM65 arm: compile, counts, kinematics, couplings, contacts, errors."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ import torch
 from conftest import compiled_scene
 
 from crossdex.errors import AssetError, ConfigError, UnknownNameError
-from crossdex.hands import load_hand
+from crossdex.hands import hand_names, load_hand
 from crossdex.kinematics import HandKinematics
 from crossdex.scene.builder import ARM_JOINTS, build_scene_spec
 from crossdex.scene.config import load_scene_cfg
 from crossdex.scene.urdf import urdf_spec
 from crossdex.sim import WarpSim
 
-PAPER_DOF = {"shadow": 22, "allegro": 16, "svh": 20, "ability": 10, "leap": 16, "inspire": 12}
+PAPER_DOF = {"shadow": 22, "allegro": 16, "svh": 20, "ability": 10, "leap": 16, "inspire": 12}  # the paper's hands
 
 
 def _set_joints(m: mujoco.MjModel, d: mujoco.MjData, names, values) -> None:
@@ -27,7 +27,7 @@ def _set_joints(m: mujoco.MjModel, d: mujoco.MjData, names, values) -> None:
 def test_counts_match_registry_and_paper(hand):
     m, info = compiled_scene(hand, "box")
     cfg = load_hand(hand)
-    assert cfg.num_dof == PAPER_DOF[hand]
+    assert cfg.num_dof == PAPER_DOF.get(hand, cfg.num_dof)  # other hands: only their YAML says
     hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     assert len(hinges) == len(ARM_JOINTS) + cfg.num_dof
     assert m.nu == len(ARM_JOINTS) + cfg.num_actuated
@@ -179,7 +179,7 @@ def test_unknown_hand_collision_is_rejected():
 
 
 def test_unknown_hand_lists_valid_names():
-    with pytest.raises(UnknownNameError, match="valid: ability, allegro, inspire, leap, shadow, svh"):
+    with pytest.raises(UnknownNameError, match=f"unknown hand 'barrett'; valid: {', '.join(hand_names())}$"):
         build_scene_spec("barrett")
 
 

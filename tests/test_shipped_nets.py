@@ -13,6 +13,7 @@ import torch
 from crossdex.envs.actions import require_retarget_nets
 from crossdex.errors import AssetError, CrossDexError
 from crossdex.hands import hand_names, load_hand, registry
+from crossdex.hands.slots import SHIPPED_LABEL_SLOTS
 from crossdex.paths import CFG_DIR, REPO_ROOT
 from crossdex.retarget import cli, dataset, network
 from crossdex.retarget.network import RetargetNet, changed_inputs, find_retarget_net, inputs_fingerprint
@@ -173,11 +174,12 @@ def test_publish_refuses_a_stale_card(store, capsys):
 
 
 def test_the_shipped_nets_match_the_manifest():
-    """models/: a k=9 DexPilot net per hand, each file as the manifest says, each card with its inputs."""
+    """models/: k=9 DexPilot nets of registered hands (the six shipped ones at least), each file as the manifest
+    says, each card with its inputs."""
     models = REPO_ROOT / "models"
     entries = {e["hand"]: e for e in json.loads((models / "manifest.json").read_text())["retarget"]
                if (e["k"], e["objective"]) == (9, "dexpilot")}
-    assert sorted(entries) == hand_names()
+    assert set(SHIPPED_LABEL_SLOTS) <= set(entries) <= set(hand_names())
     for hand, e in entries.items():
         weights, card_path = shipped_paths(hand, models_dir=models)
         assert e["file"] == weights.relative_to(models).as_posix()

@@ -8,10 +8,15 @@ from pathlib import Path
 import pytest
 from conftest import load_tool
 
+from crossdex.hands import registry
 from crossdex.tables import NOT_RUN, build_tables, load_results
 
 H100 = "NVIDIA H100 80GB HBM3"
 CROSSDEX = {"k": 9, "objective": "dexpilot", "action_mode": "eigengrasp"}  # what train_teacher records today
+# The results below score the paper's hands; an average over a split is starred where the registry has more hands
+# of that split (they are not run).
+TRAIN_STAR = "" if set(registry.train_hand_names()) <= {"shadow", "allegro", "svh", "ability"} else "*"
+UNSEEN_STAR = "" if set(registry.test_hand_names()) <= {"leap", "inspire"} else "*"
 
 
 def _write(folder: Path, name: str, kind: str, metrics: dict, config: dict, date: str = "2026-12-20T10:00:00+00:00",
@@ -111,7 +116,7 @@ def test_main_table_pools_runs_and_objects(tables):
     t = tables[0]["main"]
     mug = t.row("state teacher", "crossdex", "025_mug")
     assert [_num(mug[h]) for h in ("shadow", "allegro", "svh", "ability")] == _approx([0.7, 0.5, 0.3, 0.1])
-    assert _num(mug["train avg"]) == _approx(0.4) and not mug["train avg"].endswith("*")
+    assert _num(mug["train avg"]) == _approx(0.4) and mug["train avg"].endswith("*") == bool(TRAIN_STAR)
     # leap from the later eval of run a; run b has no unseen hand: starred
     assert (mug["leap"], mug["inspire"], mug["unseen avg"]) == ("0.700*", "0.100*", "0.400*")
     assert mug["recipe"] == "paper"  # the eval-only result of run a takes its run's recipe
@@ -175,7 +180,8 @@ def test_ablations_do_not_leak_into_the_main_rows(tables):
     for row in t["main"].rows:
         assert not {"0.900", "0.250", "0.550"} & set(row)  # the vector, no-mount and custom-method results
     vector = t["retarget"].row("vector")
-    assert (vector["train avg"], vector["unseen avg"], vector["objects"]) == ("0.900", "0.300", "1")
+    assert (vector["train avg"], vector["unseen avg"], vector["objects"]) == (f"0.900{TRAIN_STAR}",
+                                                                              f"0.300{UNSEEN_STAR}", "1")
     assert vector["paper train / unseen"] == "0.841 / 0.435 (YCB-5)"
     position = t["retarget"].row("position")
     assert (position["train avg"], position["unseen avg"]) == (NOT_RUN, NOT_RUN)
@@ -267,7 +273,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
     for title in ("## Main results", "## Main results, the official code's test", "## Finetuning on an unseen hand", "## Ablation: retargeting objective",
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
-    assert "| vector | paper | not run | 0.900 | 0.300 | 0.841 / 0.435 (YCB-5) | 1 |" in text
+    assert f"| vector | paper | not run | 0.900{TRAIN_STAR} | 0.300{UNSEEN_STAR} | 0.841 / 0.435 (YCB-5) | 1 |" in text
     assert "from the 18 result files" in text
     with pytest.raises(SystemExit, match="not found"):
         tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])
@@ -363,11 +369,12 @@ def test_headline_pools_each_ablation_objects_newest_gpu_recipe(tmp_path):
     row = build_tables(results, skipped)["headline"].row("state teacher", "crossdex")
     assert row["objects"] == "2 of YCB-5 (no 006_mustard_bottle, 031_spoon, 065-j_cups)"
     # 30 in a row: the mug alone (shadow pooled over seeds 0.4), one of five objects
-    assert row["train avg"] == f"{(0.4 + 0.6 + 0.4 + 0.2) / 4:.3f} (1/5)" and row["unseen avg"] == "0.500* (1/5)"
+    assert row["train avg"] == f"{(0.4 + 0.6 + 0.4 + 0.2) / 4:.3f}{TRAIN_STAR} (1/5)"
+    assert row["unseen avg"] == "0.500* (1/5)"
     # the official test: the mug (0.425 over its hands) and the softball (1.0)
-    assert row["train avg, official test"] == f"{(0.425 + 1.0) / 2:.3f} (2/5)"
+    assert row["train avg, official test"] == f"{(0.425 + 1.0) / 2:.3f}{TRAIN_STAR} (2/5)"
     # ... and from the official start: the one mug run scored so
-    assert row["train avg, official test and start"] == f"{(0.3 + 0.6 + 0.4 + 0.2) / 4:.3f} (1/5)"
+    assert row["train avg, official test and start"] == f"{(0.3 + 0.6 + 0.4 + 0.2) / 4:.3f}{TRAIN_STAR} (1/5)"
     assert row["paper train / unseen"] == "0.892 / 0.482 (YCB-5)"
     assert row["recipe"] == "start states 0.5, arm_action cartesian"
     assert "seed 0/1" in row["protocol"] and "64 envs" not in row["protocol"]

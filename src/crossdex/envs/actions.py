@@ -3,7 +3,8 @@
 Eigengrasp mode (CrossDex): ``a = [a_arm (6), a_hand (k)]`` in [-1, 1];
 ``w = min + (a_hand + 1) / 2 * (max - min)``, ``pose = (w @ E) * std + mean`` (45-d human finger pose),
 ``q_hand = retarget_net(pose)``, clamped to the joint limits. Raw mode (baselines): ``a_hand`` holds the hand
-joint targets directly, padded to the largest hand; each hand reads its first ``num_dof`` entries.
+joint targets directly, padded to 22 (``crossdex.hands.slots.MAX_HAND_DOF``); each hand reads its first ``num_dof``
+entries.
 """
 
 from __future__ import annotations

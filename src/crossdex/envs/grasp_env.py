@@ -20,9 +20,12 @@ resets are computed for every world and written where an env is done (``torch.wh
 keeps queueing kernels ahead of the device (``tools/count_step_ops.py`` counts ops and syncs).
 
 Observation groups: ``policy`` (teacher) = arm joints scaled to [-1, 1] (6) + palm and thumb/index/middle/ring
-tips in the arm base frame (15) + object position and quaternion in the arm base frame (7) + last action;
-``student`` = the same with the object pose replaced by the object point cloud (flattened ``num_points x 3``).
-Optional terms (``obs_hand_dof``, ``obs_embodiment_label``, ``obs_mount_offset``) are appended to both.
+tips in the arm base frame (15; a hand without some of these fingers repeats its nearest finger there,
+:func:`crossdex.hands.slots.obs_tip_indices`) + object position and quaternion in the arm base frame (7) + last
+action; ``student`` = the same with the object pose replaced by the object point cloud (flattened
+``num_points x 3``). Optional terms (``obs_hand_dof``: the hand's joints padded to 22, ``obs_embodiment_label``: a
+one-hot of 16 slots, ``obs_mount_offset``) are appended to both; their widths are fixed (:mod:`crossdex.hands.slots`),
+so one policy's input has the same width for every hand and every registry.
 """
 
 from __future__ import annotations
@@ -51,7 +54,8 @@ from crossdex.envs.pointcloud import object_point_cloud
 from crossdex.envs.rewards import fall_term, lifted, near_object, reward_terms
 from crossdex.envs.start_states import ObjectBanks, StartStates, load_start_states
 from crossdex.errors import ConfigError
-from crossdex.hands import hand_names, load_hand
+from crossdex.hands import load_hand
+from crossdex.hands.slots import MAX_HAND_DOF, check_hand_dof, label_slots, one_hot_labels
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.sim.precompile import setup_together
 from crossdex.sim.step_graph import StepGraph
@@ -94,11 +98,15 @@ class GraspEnv(VecEnv):
         self.object_scale = torch.cat([g.world_scale for g in self.groups]).to(self.device)
         self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
 
-        registry = hand_names()
-        self.max_hand_dof = max(load_hand(h).num_dof for h in registry)
+        # fixed widths, whatever the registry holds (crossdex.hands.slots): the raw joint block and the hand label
+        self.max_hand_dof = MAX_HAND_DOF
+        raw_terms = ["action_mode raw"] * (cfg.action_mode == "raw") + ["obs_hand_dof"] * cfg.obs_hand_dof
+        for h in self.hands:
+            for term in raw_terms:
+                check_hand_dof(h.name, h.num_dof, term)
         self.hand_index = torch.cat([torch.full((n,), i, device=self.device) for i, n in enumerate(counts)])
-        label_ids = torch.tensor([registry.index(h.name) for h in self.hands], device=self.device)
-        self.embodiment_label = torch.nn.functional.one_hot(label_ids[self.hand_index], len(registry)).float()
+        slots = label_slots([h.name for h in self.hands], [h.label_slot for h in self.hands])
+        self.embodiment_label = one_hot_labels(slots, self.hand_index)
 
         if cfg.action_mode == "eigengrasp":
             self.eigen = EigengraspActions(cfg.num_eigengrasps, self.device)

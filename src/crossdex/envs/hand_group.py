@@ -9,12 +9,13 @@ import numpy as np
 import torch
 
 from crossdex.hands import HandCfg
+from crossdex.hands.slots import OBS_FINGERS, obs_tip_indices
 from crossdex.scene.builder import build_scene_spec
 from crossdex.scene.config import SceneCfg
 from crossdex.scene.variants import VARIANT_FIELDS, VariantScene, allocate_worlds, build_variant_scene
 from crossdex.sim import WarpSim
 
-NUM_OBS_TIPS = 4  # thumb, index, middle, ring: the little finger is left out so 4- and 5-finger hands match
+NUM_OBS_TIPS = len(OBS_FINGERS)  # thumb, index, middle, ring slots, filled for 3 to 5 fingers (crossdex.hands.slots)
 MASS_FIELDS = ("body_mass", "body_inertia", "body_subtreemass")  # batched per world (mass randomization)
 
 
@@ -73,7 +74,8 @@ class HandGroup:
         self.obj_qadr, self.obj_dadr = int(m.jnt_qposadr[free]), int(m.jnt_dofadr[free])
         self.obj_body = m.body(self.info.object_body).id
         self.palm_site = m.site(self.info.palm_site).id
-        self.tip_sites = torch.tensor([m.site(s).id for s in self.info.tip_sites[:NUM_OBS_TIPS]], device=dev)
+        self.tip_sites = torch.tensor([m.site(self.info.tip_sites[i]).id for i in obs_tip_indices(hand.fingers)],
+                                      device=dev)  # the observed tips, one per slot of OBS_FINGERS
         self.all_tip_sites = torch.tensor([m.site(s).id for s in self.info.tip_sites], device=dev)
         self.mount_body = m.body(self.info.mount_body).id
         self.mount_nominal = torch.tensor(m.body_pos[self.mount_body], dtype=torch.float32, device=dev)

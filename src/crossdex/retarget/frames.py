@@ -18,17 +18,19 @@ palm-link-frame directions of the middle finger (``finger_axis``) and of the pal
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 
 import numpy as np
 import torch
 
 from crossdex.errors import ConfigError, CrossDexError
-from crossdex.hands import HandCfg, load_hand
+from crossdex.hands import FINGER_ORDER, HandCfg, load_hand
+from crossdex.hands.slots import obs_tip_indices
 from crossdex.human.skeleton import MANO_KEYPOINT_NAMES, PoseShapeError
 
 HUMAN_FINGER_AXIS = (-1.0, 0.0, 0.0)  # wrist -> middle finger, MANO frame
 HUMAN_PALM_NORMAL = (0.0, -1.0, 0.0)  # out of the palm, MANO frame
-HUMAN_FINGERS = ("thumb", "index", "middle", "ring", "little")
+HUMAN_FINGERS = FINGER_ORDER
 HUMAN_TIP_IDS = tuple(MANO_KEYPOINT_NAMES.index(f"{f}_tip") for f in HUMAN_FINGERS)  # MANO order ids
 HUMAN_WRIST_ID = MANO_KEYPOINT_NAMES.index("wrist")
 HUMAN_MIDDLE_MCP_ID = MANO_KEYPOINT_NAMES.index("middle1")
@@ -75,14 +77,18 @@ def human_palm_centre(keypoints: torch.Tensor) -> torch.Tensor:
     return 0.5 * (keypoints[..., HUMAN_WRIST_ID, :] + keypoints[..., HUMAN_MIDDLE_MCP_ID, :])
 
 
-def human_tip_ids(num_fingers: int) -> tuple[int, ...]:
-    """MANO keypoint ids of the human fingertips matched to a robot with ``num_fingers`` fingers.
-
-    Five-finger robots use thumb..little; four-finger robots (Allegro, LEAP) thumb, index, middle, ring.
-    """
-    if num_fingers not in (4, 5):
-        raise ConfigError(f"retargeting needs 4 or 5 fingertips, got {num_fingers}")
-    return HUMAN_TIP_IDS[:num_fingers]
+def human_tip_ids(fingers: int | Sequence[str]) -> tuple[int, ...]:
+    """MANO keypoint ids of the human fingertips a robot's fingertips follow: ``fingers`` is a hand's ``fingers``
+    (one human finger name per robot fingertip, thumb first) or a count of 3 to 5, meaning the first that many of
+    thumb, index, middle, ring, little (a five-finger robot follows them all, a four-finger one drops the little)."""
+    if isinstance(fingers, int):
+        if not 3 <= fingers <= 5:
+            raise ConfigError(f"retargeting needs 3 to 5 fingertips, got {fingers}")
+        fingers = HUMAN_FINGERS[:fingers]
+    bad = [f for f in fingers if f not in HUMAN_FINGERS]
+    if bad:
+        raise ConfigError(f"human finger {bad[0]!r} is not one of {', '.join(HUMAN_FINGERS)}")
+    return tuple(HUMAN_TIP_IDS[HUMAN_FINGERS.index(f)] for f in fingers)
 
 
 def human_targets(keypoints: torch.Tensor, hand: str | HandCfg, scale: float | None = None) -> torch.Tensor:
@@ -96,7 +102,7 @@ def human_targets(keypoints: torch.Tensor, hand: str | HandCfg, scale: float | N
         raise PoseShapeError(f"human keypoints must have shape (B, 21, 3); got {tuple(keypoints.shape)}")
     s = cfg.retarget.scale if scale is None else float(scale)
     rot = torch.as_tensor(human_to_robot_rotation(cfg), dtype=keypoints.dtype, device=keypoints.device)
-    ids = list(human_tip_ids(len(cfg.fingertip_links)))
+    ids = list(human_tip_ids(cfg.fingers))
     rel = keypoints[:, ids, :] - human_palm_centre(keypoints)[:, None, :]
     return s * rel @ rot.T
 
@@ -329,12 +335,13 @@ def palm_kinematics(hand: str, dtype: torch.dtype = torch.float64) -> PalmFrameK
 def measure_alignment(hand: str | HandCfg, samples: int = 2000, seed: int = 0) -> dict[str, object]:
     """Palm-frame finger axis, palm normal, thumb-side check and size ratio measured by FK.
 
-    * ``finger_axis``: palm centre -> middle fingertip at the rest pose ``clip(0, limits)``.
-    * ``palm_normal``: cross product of the palm-centre -> index-base and -> little-base vectors
-      (ring for four-finger hands), orthogonalised against the finger axis; its sign is chosen so
-      that flexing (random configurations within the limits) moves the non-thumb fingertips to the
-      palm side on average. ``flex_agreement`` is the cosine between the cross-product normal and
-      that mean displacement (1 = perfectly consistent).
+    * ``finger_axis``: palm centre -> middle fingertip at the rest pose ``clip(0, limits)`` (for a hand without
+      one, the tip its observation's middle slot holds, :func:`crossdex.hands.slots.obs_tip_indices`).
+    * ``palm_normal``: cross product of the palm-centre -> base vectors of the non-thumb fingers nearest to the
+      index and to the little finger (index and little, or ring for four-finger hands), orthogonalised
+      against the finger axis; its sign is chosen so that flexing (random configurations within the limits)
+      moves the non-thumb fingertips to the palm side on average. ``flex_agreement`` is the cosine between the
+      cross-product normal and that mean displacement (1 = perfectly consistent).
     * ``thumb_side``: cosine between ``finger_axis x palm_normal`` and the direction to the thumb
       base, positive for a right hand.
     * ``robot_length`` / ``human_length``: palm centre -> fingertip lengths (thumb first) at rest
@@ -346,7 +353,9 @@ def measure_alignment(hand: str | HandCfg, samples: int = 2000, seed: int = 0) -
     kin = PalmFrameKinematics(hand)
     q0 = kin.rest()
     tips0 = kin.points(q0)[0].numpy()
-    f = tips0[2] / np.linalg.norm(tips0[2])
+    fingers = kin.hand.fingers
+    middle = obs_tip_indices(fingers)[2]
+    f = tips0[middle] / np.linalg.norm(tips0[middle])
     links = kin.link_positions(q0)[0].numpy()
 
     def base_of(k: int) -> np.ndarray:  # the first joint node on the path to tip k
@@ -355,8 +364,8 @@ def measure_alignment(hand: str | HandCfg, samples: int = 2000, seed: int = 0) -
             n = kin._node_parent[n]
         return links[n]
 
-    side = 4 if kin.num_fingers == 5 else 3
-    n = np.cross(base_of(1), base_of(side))
+    others = sorted((FINGER_ORDER.index(name), i) for i, name in enumerate(fingers) if name != "thumb")
+    n = np.cross(base_of(others[0][1]), base_of(others[-1][1]))
     n = n - f * (f @ n)
     n = n / np.linalg.norm(n)
     g = torch.Generator().manual_seed(seed)
@@ -371,7 +380,7 @@ def measure_alignment(hand: str | HandCfg, samples: int = 2000, seed: int = 0) -
     thumb = thumb - f * (f @ thumb)
     thumb_side = float(np.cross(f, n) @ thumb / (np.linalg.norm(thumb) + 1e-12))
     kp = forward_kinematics(torch.zeros(45, dtype=torch.float64))
-    ids = list(human_tip_ids(kin.num_fingers))
+    ids = list(human_tip_ids(fingers))
     human_len = torch.linalg.norm(kp[ids] - human_palm_centre(kp), dim=-1).numpy()
     robot_len = np.linalg.norm(tips0, axis=-1)
     return {

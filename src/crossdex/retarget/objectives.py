@@ -27,7 +27,7 @@ joint-space term (see :mod:`crossdex.retarget.optimizer`).
   references keep the human direction with a fixed length, ``eta1 = 1e-4`` m (S1: tips
   touching) and ``eta2 = 0.03`` m (S2: fingers side by side); others are the scaled human vector.
   Weights: 1 for unprojected pairs, 200 for projected S1, 400 for projected S2, and
-  ``n_pairs + F`` for each palm vector (10 for four fingers, 15 for five); all divided by V.
+  ``n_pairs + F`` for each palm vector (6 for three fingers, 10 for four, 15 for five); all divided by V.
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ class Objective:
     name = "base"
 
     def __init__(self, num_fingers: int, loss: str, delta: float = 0.02):
-        if num_fingers not in (4, 5):
-            raise PoseShapeError(f"objectives need 4 or 5 fingertips, got {num_fingers}")
+        if not 3 <= num_fingers <= 5:
+            raise PoseShapeError(f"objectives need 3 to 5 fingertips (thumb first), got {num_fingers}")
         self.num_fingers = num_fingers
         self.loss, self.delta = loss, float(delta)
         self.task, self.origin = self._pairs()

@@ -9,6 +9,7 @@ from typing import Any
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import ConfigError, CrossDexError
+from crossdex.hands.slots import LABEL_WIDTH
 from crossdex.scene.config import RUN_SCENE_KEYS, load_scene_cfg
 
 
@@ -56,7 +57,7 @@ def env_infos(env) -> dict:
     return {"objects": list(cfg.objects), "hands": list(cfg.hands), "action_mode": cfg.action_mode,
             "num_eigengrasps": cfg.num_eigengrasps, "retarget_objective": cfg.retarget_objective,
             "obs_hand_dof": cfg.obs_hand_dof, "obs_embodiment_label": cfg.obs_embodiment_label,
-            "obs_mount_offset": cfg.obs_mount_offset, "env_cfg": env_cfg,
+            "obs_mount_offset": cfg.obs_mount_offset, "label_width": LABEL_WIDTH, "env_cfg": env_cfg,
             "scene_cfg": {k: v for k, v in plain_settings(env.scene).items() if k not in RUN_SCENE_KEYS}}
 
 
@@ -65,7 +66,18 @@ def checkpoint_env(ckpt: dict, path: str | os.PathLike) -> dict[str, Any]:
     saved = (ckpt.get("infos") or {}).get("env")
     if not saved:
         raise CrossDexError(f"checkpoint {path} has no env settings (infos.env); it was not written by crossdex")
+    check_label_width(saved, path)
     return saved
+
+
+def check_label_width(saved: dict, path: str | os.PathLike) -> None:
+    """A checkpoint that observed the hand label when it was sized by the registry (before ``label_width`` was
+    recorded) cannot take today's fixed-width label: one line saying so."""
+    width = saved.get("label_width")
+    if saved.get("obs_embodiment_label") and width != LABEL_WIDTH:
+        had = "one slot per hand registered when it was trained" if width is None else f"{width} slots"
+        raise CrossDexError(f"checkpoint {path} observes the hand label with {had}; the label now has a fixed "
+                            f"{LABEL_WIDTH} slots (crossdex.hands.slots), so its policy input does not fit: retrain it")
 
 
 def saved_env_settings(saved: dict) -> tuple[dict, dict]:

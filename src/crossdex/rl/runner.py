@@ -16,7 +16,7 @@ from crossdex.errors import ConfigError
 from crossdex.rl import distributed
 from crossdex.rl.checkpoint import (OPTIMIZER_KEYS, CheckpointError, atomic_save, checkpoint_run_id, load_checkpoint,
                                    new_run_id, prune_checkpoints)
-from crossdex.rl.env_settings import env_infos
+from crossdex.rl.env_settings import check_label_width, env_infos
 
 
 def training_seconds(time_limit_min: float | None, stop_at: float | None, now: float) -> float | None:
@@ -128,6 +128,7 @@ class CrossDexRunner(OnPolicyRunner):
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None) -> dict | None:
         loaded = load_checkpoint(path, map_location=map_location)
+        check_label_width((loaded.get("infos") or {}).get("env") or {}, path)
         wants_optimizer = load_cfg is None or load_cfg.get("optimizer")
         if wants_optimizer and not all(k in loaded for k in OPTIMIZER_KEYS):
             raise CheckpointError(f"checkpoint {path} has no optimizer state (a slim checkpoint): it can be "

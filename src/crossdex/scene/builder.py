@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from crossdex.hands import FINGER_ORDER, HandCfg, load_hand
+from crossdex.hands import HandCfg, load_hand
 from crossdex.hands.check import warn_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 from crossdex.scene.urdf import urdf_spec
@@ -38,7 +38,7 @@ class SceneInfo:
     hand_joints: tuple[str, ...]  # actuated first, then coupled
     actuators: tuple[str, ...]  # arm joints, then driven hand joints
     palm_site: str
-    tip_sites: tuple[str, ...]  # thumb, index, middle, ring[, little]
+    tip_sites: tuple[str, ...]  # one per fingertip link, named by the human finger it follows (thumb first)
     mount_body: str  # hand root body; its pos is the arm->hand mount offset
     object_body: str | None
 
@@ -128,7 +128,7 @@ def _setup_joints(spec: mujoco.MjSpec, hand: HandCfg, cfg: SceneCfg) -> tuple[st
 def _add_sites(spec: mujoco.MjSpec, hand: HandCfg) -> tuple[str, ...]:
     spec.body(hand.palm_link).add_site(name=PALM_SITE, pos=hand.palm_offset, size=[0.008] * 3, group=4)
     names = []
-    for finger, link in zip(FINGER_ORDER, hand.fingertip_links):
+    for finger, link in zip(hand.fingers, hand.fingertip_links):
         spec.body(link).add_site(name=tip_site(finger), size=[0.006] * 3, group=4)
         names.append(tip_site(finger))
     return tuple(names)
