@@ -25,20 +25,28 @@ def checkout_status() -> str:
                            *PUBLISHED_PATHS], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
 
 
-def test_demo_writes_result_and_image_locally(tmp_path):
+def test_demo_lifts_the_mug_and_writes_result_and_strip_locally(tmp_path):
+    """No teacher of the mug ships yet: the scripted grasp through Shadow's shipped retarget net lifts it."""
     before = checkout_status()
-    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--envs", "4", "--steps", "3",
-                          "--object", "054_softball"], capture_output=True, text=True, timeout=900,
-                         env={**os.environ, "CROSSDEX_OUT": str(tmp_path)})
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--policy", "scripted"],
+                         capture_output=True, text=True, timeout=900, env={**os.environ, "CROSSDEX_OUT": str(tmp_path)})
     assert run.returncode == 0, run.stderr[-2000:]
     assert checkout_status() == before
-    [result] = (tmp_path / "results").glob("demo-allegro-054_softball-*.json")
-    record = json.loads(result.read_text())
-    assert record["kind"] == "demo" and record["metrics"]["envs"] == 4 and record["metrics"]["env_steps_per_s"] > 0
+    [result] = (tmp_path / "results").glob("demo-shadow-025_mug-*.json")
+    m = json.loads(result.read_text())["metrics"]
+    assert m["driver"] == "scripted grasp" and m["retarget"] == "RetargetNet", m
+    assert m["lifted"] and m["longest_lift_steps"] >= 30 and len(m["frame_steps"]) == 5, m
     if ctypes.util.find_library("EGL") is None and not os.environ.get("DISPLAY"):  # no OpenGL: said, not hidden
-        assert record["metrics"]["image"] is None and "image skipped" in run.stdout
+        assert m["image"] is None and "image skipped" in run.stdout
         return
     image = tmp_path / "img" / "demo.png"
-    assert record["metrics"]["image"] == str(image), run.stdout[-2000:]
+    assert m["image"] == str(image), run.stdout[-2000:]
     pixels = Image.open(image).convert("RGB")
-    assert pixels.size == (640, 480) and len(set(pixels.getdata())) > 50  # a real picture, not a blank frame
+    assert pixels.size == (5 * 320, 240) and len(set(pixels.getdata())) > 50  # a real picture, not a blank frame
+
+
+def test_demo_refuses_a_missing_policy_in_one_line(tmp_path):
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--policy", str(tmp_path / "no.pt")],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode != 0 and run.stderr.strip().splitlines() == [
+        f"error: --policy {tmp_path / 'no.pt'}: no such file (give a teacher checkpoint, 'scripted' or 'auto')"]

@@ -18,21 +18,15 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 import torch
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.grasp_env import NUM_ARM
-from crossdex.envs.scripted_grasp import (GraspScript, add_grasp_cli_args, grasp_cli_inputs, run_scripted_grasp,
-                                          side_script)
+from crossdex.envs.scripted_grasp import add_grasp_cli_args, grasp_cli_inputs, lift_script, run_scripted_grasp
 from crossdex.errors import run_command
 from crossdex.results import write_result
-
-# over the centre of mass when the hand closes (m): the palm (power grasp), the point between the tips (pinch)
-GRASP_HEIGHTS = {"power": 0.05, "pinch": 0.0}
-
 
 def step_list(text: str) -> tuple[int, ...]:
     """``--contacts-at``: comma-separated control steps."""
@@ -80,14 +74,8 @@ def main(argv: list[str] | None = None) -> dict:
                                 mount_noise_std=0.0, episode_length=1000,
                                 allow_standin_retarget=args.allow_standin_retarget), scene=scene)
     com0 = float(env.groups[0].xipos[0, env.groups[0].obj_body, 2])
-    goal = env.cfg.reward.goal_height  # H, the COM's height above its rest height on the table, plus the table top
-    grasp_height = args.grasp_height if args.grasp_height is not None else GRASP_HEIGHTS[args.hand_pose]
-    lift = grasp_height + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
-    if args.approach == "side":  # the palm closes at the centre of mass's height and rises by the same 0.3 m
-        base = side_script(lift=goal - env.scene.table_top + args.lift_extra)
-    else:
-        base = GraspScript(above_com=(0.13, grasp_height, lift + args.lift_extra), hand_pose=args.hand_pose)
-    script = replace(base, plan=base.plan[:-1] + ((*base.plan[-1][:3], args.hold_steps),))
+    goal = env.cfg.reward.goal_height
+    script = lift_script(env, args.approach, args.hand_pose, args.grasp_height, args.lift_extra, args.hold_steps)
     print(f"{env}; object centre of mass at {com0:.3f} m, {args.approach} grasp, palm lifted to "
           f"{script.above_com[2]:.3f} m over it")
     noise = torch.full((env.num_actions,), args.action_noise)

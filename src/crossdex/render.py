@@ -14,9 +14,20 @@ SHOWCASE_ARM_POSE = (0.0, 0.55, 1.0, 0.0, 0.4, 0.0)
 _GL_FAILURE: str | None = None  # after one failed GL context, never try again (a second try can abort)
 
 
-def render_frame(m: mujoco.MjModel, d: mujoco.MjData, camera: str = "overview",
+def orbit_camera(lookat: np.ndarray, distance: float, azimuth: float, elevation: float) -> mujoco.MjvCamera:
+    """A free camera ``distance`` m from ``lookat``, turned ``azimuth`` degrees about the vertical and ``elevation``
+    degrees up (negative: looking down)."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = lookat
+    cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
+    return cam
+
+
+def render_frame(m: mujoco.MjModel, d: mujoco.MjData, camera: str | mujoco.MjvCamera = "overview",
                  size: tuple[int, int] = (480, 640)) -> np.ndarray:
-    """An RGB image (H, W, 3) of the current state; visual geoms only (groups 0-2).
+    """An RGB image (H, W, 3) of the current state from a named camera of the model or a free one; visual geoms
+    only (groups 0-2).
 
     Raises :class:`RuntimeError` when no OpenGL context can be made on this machine.
     """

@@ -15,8 +15,8 @@ object, to check that a task is physically possible for a hand before training o
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
 from typing import Any
 
 import mujoco
@@ -102,6 +102,27 @@ def side_script(lift: float = 0.42, **kw: Any) -> GraspScript:
     behind it, in to grasp height (its centre of mass), close, lift the palm by ``lift``."""
     plan = ((-1, 0, "open", 300), (0, 1, "open", 60), (1, 2, "open", 60), (2, 2, "closed", 60), (2, 3, "closed", 200))
     return GraspScript(above_com=(0.15, 0.0, lift), plan=plan, approach="side", stage_phases=(0, 1, 2, 3), **kw)
+
+
+# over the centre of mass when the hand closes (m): the palm (power grasp), the point between the tips (pinch)
+GRASP_HEIGHTS = {"power": 0.05, "pinch": 0.0}
+
+
+def lift_script(env: GraspEnv, approach: str = "top", hand_pose: str = "power", grasp_height: float | None = None,
+                lift_extra: float = 0.0, hold_steps: int = 200) -> GraspScript:
+    """The script that lifts a held object's centre of mass to ``env``'s goal height (``make grasp-check``'s):
+    top-down, the palm (power) or the pinch point closes ``grasp_height`` over the centre of mass (default
+    :data:`GRASP_HEIGHTS`) and rises by the goal height; side, the palm closes at the centre of mass's height. The lift
+    phase lasts ``hold_steps`` control steps (the arm rises over its first half); ``lift_extra`` raises it further
+    (m), for a grasp in which the object slides down."""
+    goal = env.cfg.reward.goal_height  # the COM's height above its rest height on the table, plus the table top
+    if approach == "side":
+        base = side_script(lift=goal - env.scene.table_top + lift_extra)
+    else:
+        height = GRASP_HEIGHTS[hand_pose] if grasp_height is None else grasp_height
+        lift = height + goal - env.scene.table_top  # palm over the start COM: a held object's H reaches the goal
+        base = GraspScript(above_com=(0.13, height, lift + lift_extra), hand_pose=hand_pose)
+    return replace(base, plan=base.plan[:-1] + ((*base.plan[-1][:3], hold_steps),))
 
 
 def set_back_list(text: str) -> tuple[float, ...]:
@@ -331,8 +352,8 @@ def along(points: torch.Tensor, a: float) -> torch.Tensor:
 
 
 def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: GraspScript = GraspScript(),
-                       action_noise: float | torch.Tensor = 0.0, seed: int = 0, contacts_at: tuple[int, ...] = ()
-                       ) -> dict[str, dict[str, Any]]:
+                       action_noise: float | torch.Tensor = 0.0, seed: int = 0, contacts_at: tuple[int, ...] = (),
+                       after_step: Callable[[int], None] | None = None) -> dict[str, dict[str, Any]]:
     """Run ``script`` with env ``j`` of every hand using ``set_backs[j]`` (the env needs ``len(set_backs)`` envs per
     hand and episodes longer than the script; set-backs may repeat). ``action_noise``: Gaussian noise of this std
     (one number, or one per action dimension) added to the normalised actions (as a PPO policy's exploration adds it
@@ -340,7 +361,8 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
     Returns per hand, one entry per env: the object's final and highest centre-of-mass height (m; the highest before
     the episode ended), the control step at which the episode ended (-1: it did not) and whether it ended in
     success; with ``contacts_at`` (control steps), ``contacts``: per step, per env, what holds the object after that
-    step (:func:`crossdex.envs.contact_report.object_contacts`; ``null`` for an env whose episode had ended)."""
+    step (:func:`crossdex.envs.contact_report.object_contacts`; ``null`` for an env whose episode had ended).
+    ``after_step(step)`` is called after every control step (e.g. to draw the worlds)."""
     gen = torch.Generator().manual_seed(seed)
     highest = torch.full((env.num_envs,), -np.inf)
     ended = torch.full((env.num_envs,), -1, dtype=torch.long)
@@ -356,6 +378,8 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
         succeeded |= first_end & extras["success"].cpu()
         highest = torch.where(ended < 0, torch.maximum(highest, torch.where(first_end, com_before, com)), highest)
         ended = torch.where(first_end, torch.full_like(ended, step), ended)
+        if after_step is not None:
+            after_step(step)
         if step in contacts_at:
             for i, g in enumerate(env.groups):
                 contacts.setdefault(i, {})[str(step)] = [
