@@ -23,7 +23,7 @@ from crossdex.errors import ConfigError, run_command
 from crossdex.hands import registry
 from crossdex.hands.registry import HandCfg, load_hand
 from crossdex.hands.slots import FINGER_ORDER
-from crossdex.paths import asset_root
+from crossdex.paths import asset_root, repo_relative
 from crossdex.scene.urdf import parse_urdf
 
 
@@ -134,8 +134,8 @@ def main(argv: list[str] | None = None) -> Path:
     drop = [f.strip() for f in args.drop.split(",") if f.strip()]
     path = derive_hand(args.source, drop, args.name, args.label_slot, args.robots, args.out, args.split)
     hand = registry._load_hand(path.resolve())
-    print(f"wrote {path}: {len(hand.fingertip_links)} fingers ({', '.join(hand.fingers)}), {hand.num_actuated} "
-          f"actuated joints, label slot {hand.label_slot}; URDFs {hand.urdf}, {hand.hand_urdf}")
+    print(f"wrote {repo_relative(path)}: {len(hand.fingertip_links)} fingers ({', '.join(hand.fingers)}), "
+          f"{hand.num_actuated} actuated joints, label slot {hand.label_slot}; URDFs {hand.urdf}, {hand.hand_urdf}")
     return path
 
 
