@@ -1,6 +1,6 @@
 """A three-finger hand (Allegro without its ring finger) end to end on the CPU: its retarget net (a tiny one),
 its scene, a batch with a four- and a five-finger hand, and a zero-shot evaluation of a checkpoint trained without it;
-then the registry, scene and tables tests with it registered."""
+then the registry, scene, env and tables tests with it registered."""
 
 from __future__ import annotations
 
@@ -88,12 +88,14 @@ def test_a_checkpoint_trained_without_it_is_evaluated_on_it_zero_shot(three_fing
     assert m["train_hands"] == ["allegro", "inspire"] and m["not_evaluated"] == {}
 
 
-def test_the_registry_scene_and_tables_tests_pass_with_it_registered(three_finger):
+def test_the_registry_scene_env_and_tables_tests_pass_with_it_registered(three_finger):
     """The suite's hand lists come from the registry: with one more hand (through ``CROSSDEX_HANDS``) they still
     pass, the hand-parametrized ones on it too."""
     tests = Path(__file__).parent
     env = {**os.environ, "CROSSDEX_HANDS": str(registry.HANDS_DIR), "CROSSDEX_CACHE": str(three_finger / "cache")}
-    for args in ([tests / "test_registry.py", tests / "test_tables.py"],
+    env_tests = [f"{tests / 'test_env.py'}::{t}" for t in ("test_shapes_dtypes_and_finite_values",
+                                                              "test_bad_config_key_is_rejected")]
+    for args in ([tests / "test_registry.py", tests / "test_tables.py", *env_tests],
                  [tests / "test_scene.py", "-k", f"{THREE_FINGER} or unknown_hand"]):
         run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *map(str, args)],
                              capture_output=True, text=True, timeout=600, env=env)
