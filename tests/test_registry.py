@@ -15,8 +15,8 @@ from synthetic_hand import THREE_FINGER, THREE_FINGER_SLOT, registry_with_three_
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import hand_names, load_hand, registry, resolve_hands
 from crossdex.hands.derive import derive_hand
-from crossdex.hands.slots import (FINGER_ORDER, LABEL_WIDTH, OBS_FINGERS, SHIPPED_LABEL_SLOTS, label_slots,
-                                  obs_tip_indices, one_hot_labels)
+from crossdex.hands.slots import (FINGER_ORDER, LABEL_WIDTH, MAX_HAND_DOF, OBS_FINGERS, SHIPPED_LABEL_SLOTS,
+                                  check_hand_dof, label_slots, obs_tip_indices, one_hot_labels)
 from crossdex.retarget.frames import human_targets, human_tip_ids, measure_alignment
 from crossdex.retarget.objectives import make_objective
 from crossdex.rl.env_settings import check_label_width
@@ -61,6 +61,13 @@ def test_one_hot_labels_have_the_fixed_width_whatever_the_batch():
     assert labels.argmax(-1).tolist() == [1, 1, 6] and labels.sum(-1).tolist() == [1.0, 1.0, 1.0]
     with pytest.raises(ConfigError, match="hands a and b both declare label_slot 7; give one another slot"):
         label_slots(["a", "b"], [7, 7])
+
+
+def test_the_raw_joint_block_is_as_wide_as_the_largest_shipped_hand_and_refuses_larger_ones():
+    assert MAX_HAND_DOF == max(load_hand(h).num_dof for h in SHIPPED_LABEL_SLOTS)
+    check_hand_dof("shadow", MAX_HAND_DOF, "obs_hand_dof")
+    with pytest.raises(ConfigError, match="hand big has 23 joints; obs_hand_dof holds at most 22"):
+        check_hand_dof("big", 23, "obs_hand_dof")
 
 
 @pytest.mark.parametrize("fingers, expected", [
