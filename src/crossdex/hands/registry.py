@@ -2,8 +2,8 @@
 
 ``CROSSDEX_HANDS`` names another folder of hand YAMLs to use instead of ``cfg/hands`` (a copy with an extra hand,
 for trying one out). Each YAML is read only when its hand is used: a malformed one fails the commands that use
-that hand, with its one-line message; listings by split (``train``, ``test``, ``all``) skip a file whose split
-cannot be read, with a warning naming it.
+that hand, with its one-line message; the listings by split (``train``, ``test``) read only each file's split and
+skip a file that is not a YAML mapping, with a warning naming it.
 """
 
 from __future__ import annotations
