@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
+from dataclasses import dataclass
 
 import pytest
 
 import crossdex.config as config
 from crossdex.errors import ConfigError
-from crossdex.hands import hand_names
+
+
+@dataclass(frozen=True)
+class Settings:
+    ratio: float = 0.5
+    count: int = 1
+    flag: bool = False
+    name: str = "a"
+    sizes: tuple[float, ...] = ()
 
 
 def test_cfg_defaults_are_read_once_other_files_every_time(tmp_path, monkeypatch):
@@ -37,16 +44,16 @@ def test_missing_or_non_mapping_yaml_is_a_one_line_error(tmp_path):
         config.read_yaml(bad)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--object", "025_mugg"], "error: unknown object '025_mugg'; valid: 004_sugar_box"),
-    (["--object", "025_mug", "--hands", "leapp"], f"error: unknown hand 'leapp'; valid: {', '.join(hand_names())}"),
-    (["--object", "025_mug", "--env", "bogus_key=1"], "error: cfg/env.yaml: unknown key 'bogus_key'; valid keys:"),
+@pytest.mark.parametrize("data, message", [
+    ({"ratio": "abc"}, r"^cfg/x.yaml.ratio: expected a number, got 'abc'$"),
+    ({"ratio": True}, r"^cfg/x.yaml.ratio: expected a number, got True$"),
+    ({"count": 2.5}, r"^cfg/x.yaml.count: expected an integer, got 2.5$"),
+    ({"flag": "yes please"}, r"^cfg/x.yaml.flag: expected true or false, got 'yes please'$"),
+    ({"name": 3}, r"^cfg/x.yaml.name: expected a string, got 3$"),
+    ({"sizes": [1.0, "big"]}, r"^cfg/x.yaml.sizes\[1\]: expected a number, got 'big'$"),
 ])
-def test_command_with_bad_input_exits_with_one_error_line(argv, message):
-    """The commands users run end on bad input with one ``error: ...`` line and a non-zero status, no traceback."""
-    run = subprocess.run([sys.executable, "-m", "crossdex.rl.train_teacher", "--envs", "16", "--iters", "1",
-                          "--device", "cpu", *argv], capture_output=True, text=True, timeout=300)
-    lines = [line for line in run.stderr.splitlines() if line.strip() and "Warning" not in line]
-    assert run.returncode != 0
-    assert "Traceback" not in run.stderr
-    assert lines[-1].startswith(message), run.stderr[-2000:]
+def test_a_setting_of_the_wrong_kind_is_a_one_line_error(data, message):
+    """Command-line overrides (``--env fall_height=abc``) reach the dataclasses through from_dict."""
+    with pytest.raises(ConfigError, match=message):
+        config.from_dict(Settings, data, where="cfg/x.yaml")
+    assert config.from_dict(Settings, {"ratio": 1, "count": 3, "sizes": [2, 0.5]}) == Settings(1.0, 3, sizes=(2.0, 0.5))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import numbers
 import types
 import typing
 from pathlib import Path
@@ -70,7 +71,22 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
                 return _convert(arg, value, where)
     if tp is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
+    check_scalar(tp, value, where)
     return value
+
+
+_SCALAR_KINDS = {bool: ((bool,), "true or false"), int: ((numbers.Integral,), "an integer"),
+                 float: ((numbers.Real,), "a number"), str: ((str,), "a string")}
+
+
+def check_scalar(tp: Any, value: Any, where: str) -> None:
+    """A one-line :class:`ConfigError` where a bool, int, float or str setting gets a value of another kind
+    (``fall_height=abc``, ``num_envs=2.5``); None is left to the dataclass."""
+    if tp not in _SCALAR_KINDS or value is None:
+        return
+    kinds, what = _SCALAR_KINDS[tp]
+    if not isinstance(value, kinds) or (tp is not bool and isinstance(value, bool)):
+        raise ConfigError(f"{where}: expected {what}, got {value!r}")
 
 
 def from_dict(cls: type[T], data: dict[str, Any], where: str = "config") -> T:
