@@ -191,9 +191,20 @@ def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: di
     return path
 
 
+def env_counts(text: str) -> list[int]:
+    """``--envs``: comma-separated positive env counts (``8192,16384``)."""
+    try:
+        counts = [int(x) for x in text.split(",")]
+    except ValueError:
+        counts = []
+    if not counts or min(counts) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of positive env counts")
+    return counts
+
+
 def main(argv: list[str] | None = None) -> list[Path]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--envs", default="8192,16384")
+    p.add_argument("--envs", type=env_counts, default=env_counts("8192,16384"), help="env counts, comma-separated")
     p.add_argument("--hands", default="shadow,allegro,svh,ability")
     p.add_argument("--object", default="box", help="an object, several (comma-separated) or a set (ycb5, all): per-world variants")
     p.add_argument("--student", action="store_true", help="also build the student group (512-point clouds)")
@@ -225,7 +236,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
             load_scene_cfg(**v)  # a bad key or value fails here, before any kernel compiles
     except CrossDexError as exc:  # a bad object, key or value: one usage line, exit status 2
         p.error(str(exc))
-    return [bench(n, objects, args, scene) for scene in variants for n in (int(x) for x in args.envs.split(","))]
+    return [bench(n, objects, args, scene) for scene in variants for n in args.envs]
 
 
 if __name__ == "__main__":

@@ -16,8 +16,9 @@ from typing import Callable
 import torch
 
 from crossdex.errors import CrossDexError
-from crossdex.hands import HandCfg
+from crossdex.hands import HandCfg, load_hand
 from crossdex.human import Eigengrasp, load_grab_eigengrasp
+from crossdex.scene.urdf import mesh_files
 
 log = logging.getLogger(__name__)
 
@@ -55,12 +56,17 @@ class StandInRetarget(torch.nn.Module):
 def require_retarget_nets(hands: Iterable[str], k: int, objective: str, allow_standin: bool = False) -> None:
     """One :class:`CrossDexError` naming every hand of ``hands`` without a usable retarget network (none built here,
     none shipped, or only ones built from other inputs; ``crossdex.retarget.network.find_retarget_net``), with the
-    command that builds them all and a rough time. Nothing to check with ``allow_standin``."""
+    command that builds them all and a rough time. Nothing to check with ``allow_standin``. A hand's malformed URDF
+    or missing mesh is reported as such first (the nets' fingerprint of their inputs would only call them stale)."""
     if allow_standin:
         return
     from crossdex.retarget.network import find_retarget_net, rebuild_hint
 
     hands = list(dict.fromkeys(hands))
+    for hand in hands:
+        cfg = load_hand(hand)
+        for urdf in (cfg.urdf_path, cfg.hand_urdf_path):
+            mesh_files(urdf)
     missing = {h: c for h in hands if (c := find_retarget_net(h, k, objective)).weights is None}
     if missing:
         names = ", ".join(missing)

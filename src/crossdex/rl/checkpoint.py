@@ -48,12 +48,13 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
 
 def _load_failure(exc: Exception) -> str:
     """The telling part of a failed ``torch.load``: the unpickler's own complaint where torch wraps it in advice
-    (which would suggest ``weights_only=False``, never taken here), else the first line."""
+    (which would suggest ``weights_only=False``, never taken here), else the first sentence of the first line."""
     text = str(exc)
     if "WeightsUnpickler error:" in text:
         text = text.split("WeightsUnpickler error:", 1)[1].strip().split("\n\n")[0]
-    lines = text.splitlines() or [""]
-    return f"{type(exc).__name__}: {' '.join(lines[0].split())[:200]}"
+    first = " ".join((text.splitlines() or [""])[0].split())
+    first = re.split(r"(?<=\.) ", first, maxsplit=1)[0]  # torch's zip reader goes on with advice after its complaint
+    return f"{type(exc).__name__}: {first[:200]}"
 
 
 def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | None = "cpu",

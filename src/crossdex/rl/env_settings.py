@@ -7,10 +7,10 @@ import os
 from typing import Any
 
 from crossdex.config import parse_overrides
-from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs import GraspEnv, GraspEnvCfg, load_env_cfg
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands.slots import LABEL_WIDTH
-from crossdex.scene.config import RUN_SCENE_KEYS, load_scene_cfg
+from crossdex.scene.config import RUN_SCENE_KEYS, SceneCfg, load_scene_cfg
 
 
 # Env settings that belong to one run, not to the trained policy: an evaluation chooses its own (and starts every
@@ -48,17 +48,21 @@ def plain_settings(cfg: Any) -> dict:
     return plain(dataclasses.asdict(cfg))
 
 
-def env_infos(env) -> dict:
+def env_infos(env: GraspEnv) -> dict:
     """What a checkpoint must remember to rebuild its env: object, hands, action space (plain types only), plus
     every other env and scene setting it was trained with (``env_cfg``, ``scene_cfg``: ``--env``/``--scene``
     overrides included), so evaluations and DAgger experts run in the same physics and reward."""
-    cfg = env.cfg
+    return settings_infos(env.cfg, env.scene)
+
+
+def settings_infos(cfg: GraspEnvCfg, scene: SceneCfg) -> dict:
+    """:func:`env_infos` of the env that ``cfg`` and ``scene`` would build (nothing is built)."""
     env_cfg = {k: v for k, v in plain_settings(cfg).items() if k not in RUN_ENV_KEYS}
     return {"objects": list(cfg.objects), "hands": list(cfg.hands), "action_mode": cfg.action_mode,
             "num_eigengrasps": cfg.num_eigengrasps, "retarget_objective": cfg.retarget_objective,
             "obs_hand_dof": cfg.obs_hand_dof, "obs_embodiment_label": cfg.obs_embodiment_label,
             "obs_mount_offset": cfg.obs_mount_offset, "label_width": LABEL_WIDTH, "env_cfg": env_cfg,
-            "scene_cfg": {k: v for k, v in plain_settings(env.scene).items() if k not in RUN_SCENE_KEYS}}
+            "scene_cfg": {k: v for k, v in plain_settings(scene).items() if k not in RUN_SCENE_KEYS}}
 
 
 def checkpoint_env(ckpt: dict, path: str | os.PathLike) -> dict[str, Any]:

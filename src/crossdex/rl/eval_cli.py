@@ -71,6 +71,8 @@ def main(argv: list[str] | None = None) -> dict:
                         "arm_rest_pose=[0,0,0.8,0,0,0] (results kept out of the tables)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
+    if args.envs_per_hand < 1:
+        p.error(f"--envs-per-hand {args.envs_per_hand}: give at least 1")
     try:
         stages = start_stages_option(args.start_stages, args.from_start_states)
         start = start_settings(args.start)

@@ -41,8 +41,8 @@ from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, evaluate_outcomes,
                                   evaluation_episodes, parse_eval_rules)
-from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_overrides_option, inherited_overrides,
-                                      saved_env_settings, with_env_overrides)
+from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_infos, env_overrides_option,
+                                      inherited_overrides, saved_env_settings, with_env_overrides)
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
 from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
                                           result_name, start_state_config, start_state_settings)
@@ -188,7 +188,8 @@ def resume(runner: FinetuneRunner, run_dir: Path, device: str) -> Path:
     if ckpt is None:
         raise CrossDexError(f"--resume: no model_<iter>.pt checkpoint in {run_dir}")
     infos = runner.load(str(ckpt), map_location=device) or {}
-    check_resumed_settings(ckpt, infos, runner.env, remedy="pass the same --env settings or use another --run-dir")
+    check_resumed_settings(ckpt, infos, env_infos(runner.env),
+                           remedy="pass the same --env settings or use another --run-dir")
     before = infos.get("finetune") or {}
     mine = runner.finetune_infos
     for key in ("hand", "method", "kl_coef"):

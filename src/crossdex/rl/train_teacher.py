@@ -20,22 +20,23 @@ from pathlib import Path
 import torch
 
 from crossdex.config import parse_overrides
-from crossdex.envs import GraspEnv, load_env_cfg
+from crossdex.envs import GraspEnv, GraspEnvCfg, load_env_cfg
 from crossdex.envs.config import OWN_START, start_settings, start_values
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands, test_hand_names
+from crossdex.objects.catalog import object_info
 from crossdex.paths import output_dir
 from crossdex.results import write_result
 from crossdex.rl import distributed
 from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
-from crossdex.rl.checkpoint import newest_checkpoint
+from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.config import load_recipe, load_train_cfg
 from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, check_evaluated,
                                   evaluate_outcomes, evaluation_episodes, parse_eval_rules, parse_eval_starts)
 from crossdex.rl.recording import image_strip, rollout, write_mcap
-from crossdex.rl.env_settings import env_infos, saved_env_settings, settings_difference
+from crossdex.rl.env_settings import saved_env_settings, settings_difference, settings_infos
 from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
-from crossdex.scene.config import load_scene_cfg
+from crossdex.scene.config import SceneCfg, load_scene_cfg
 
 
 def latest_checkpoint(run_dir: Path) -> Path | None:
@@ -106,19 +107,28 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
     except ConfigError as exc:
         p.error(str(exc))  # one usage line, exit status 2
+    if args.object != "box":
+        object_info(args.object)  # an unknown object or a missing mesh fails here, before any hand is loaded
     return args
 
 
-def make_env(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
-             seed: int | None = None, evaluation: bool = False) -> GraspEnv:
-    """The training env, or with ``evaluation`` one without start states (every episode from the rest pose)."""
+def env_cfgs(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
+             seed: int | None = None, evaluation: bool = False) -> tuple[GraspEnvCfg, SceneCfg]:
+    """The env and scene settings of :func:`make_env` (checked, nothing built)."""
     overrides = {**overrides_from_args(args)[1], **args.env}
     if evaluation:
         overrides["start_state_fraction"] = 0.0
     cfg = load_env_cfg(num_envs=num_envs, hands=hands, objects=[args.object], device=args.device,
                        seed=args.seed if seed is None else seed,
                        success_steps=success_steps, allow_standin_retarget=args.allow_standin_retarget, **overrides)
-    return GraspEnv(cfg, scene=load_scene_cfg(**args.scene))
+    return cfg, load_scene_cfg(**args.scene)
+
+
+def make_env(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
+             seed: int | None = None, evaluation: bool = False) -> GraspEnv:
+    """The training env, or with ``evaluation`` one without start states (every episode from the rest pose)."""
+    cfg, scene = env_cfgs(args, hands, num_envs, success_steps, seed, evaluation)
+    return GraspEnv(cfg, scene=scene)
 
 
 def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[str]:
@@ -184,15 +194,15 @@ def resume_checkpoint(run_dir: Path) -> Path:
 RESUME_REMEDY = "pass the same --env/--scene settings, --resume-with-new-settings, or use another --run-dir"
 
 
-def check_resumed_settings(ckpt: Path, infos: dict, env: GraspEnv, allow_change: bool = False,
+def check_resumed_settings(ckpt: Path, infos: dict, current: dict, allow_change: bool = False,
                            remedy: str = RESUME_REMEDY) -> None:
-    """Refuse to resume a run whose env or scene settings (``--env``/``--scene``, cfg/*.yaml) differ from those
-    the checkpoint was trained with, unless ``allow_change`` (then say so); checkpoints from before these were
-    saved are resumed unchecked. ``remedy``: what the error tells the user to do."""
+    """Refuse to resume a run whose env or scene settings (``--env``/``--scene``, cfg/*.yaml; ``current``: this run's
+    ``env_infos``) differ from those the checkpoint was trained with, unless ``allow_change`` (then say so);
+    checkpoints from before these were saved are resumed unchecked. ``remedy``: what the error tells the user to do."""
     saved = infos.get("env") or {}
     if "env_cfg" not in saved:
         return
-    diff = settings_difference(saved_env_settings(saved), saved_env_settings(env_infos(env)))
+    diff = settings_difference(saved_env_settings(saved), saved_env_settings(current))
     if diff is None:
         return
     key, before, now = diff
@@ -241,7 +251,13 @@ def main(argv: list[str] | None = None) -> dict:
 
 def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, hands: list[str], run_dir: Path,
                        seed: int, backend: str, t0: float) -> dict:
-    env = make_env(args, hands, args.envs, seed=seed)
+    env_cfg, scene_cfg = env_cfgs(args, hands, args.envs, seed=seed)
+    ckpt = None
+    if args.resume or args.init_from is not None:  # a bad checkpoint or other settings end the run before the env
+        ckpt = resume_checkpoint(run_dir) if args.resume else args.init_from
+        check_resumed_settings(ckpt, load_checkpoint(ckpt, mmap=True).get("infos") or {},
+                               settings_infos(env_cfg, scene_cfg), allow_change=args.resume_with_new_settings)
+    env = GraspEnv(env_cfg, scene=scene_cfg)
     train_cfg = load_train_cfg(args.envs, overrides=args.ppo)
     train_cfg["seed"] = seed
     if args.save_interval is not None:
@@ -250,11 +266,9 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
     runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
                             "recipe": args.recipe, "start": args.start}
-    if args.resume or args.init_from is not None:
-        ckpt = resume_checkpoint(run_dir) if args.resume else args.init_from
+    if ckpt is not None:
         load_cfg = None if args.resume else {"actor": True, "critic": True, "iteration": True}
-        infos = runner.load(str(ckpt), load_cfg, map_location=args.device) or {}
-        check_resumed_settings(ckpt, infos, env, allow_change=args.resume_with_new_settings)
+        runner.load(str(ckpt), load_cfg, map_location=args.device)
         if info.is_main:
             how = "resumed" if args.resume else "weights taken (fresh optimizer)"
             print(f"{how} from {ckpt} at iteration {runner.current_learning_iteration}")
