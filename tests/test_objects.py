@@ -28,7 +28,7 @@ from crossdex.objects import (
     surface_point_cloud,
 )
 from crossdex.objects.decompose import convex_piece, limit_pieces
-from crossdex.paths import cache_dir
+from crossdex.paths import asset_root, cache_dir
 
 HULL = dataclasses.replace(default_cfg().decompose, method="hull")
 SMALL = "031_spoon"  # CoACD takes ~2 s on it (3 pieces)
@@ -44,7 +44,8 @@ def empty_cache(tmp_path_factory):
 
 def test_names_and_sets():
     names = object_names()
-    assert len(names) == 45 and names == sorted(names)
+    pack = {e["name"] for e in json.loads((asset_root() / "objects/ycb/objects.json").read_text())["objects"]}
+    assert pack <= set(names) and names == sorted(names)  # the pack's objects, and any drop-in ones
     assert resolve_objects("all") == names
     assert resolve_objects("ycb5") == list(OBJECT_SETS["ycb5"]) == [
         "006_mustard_bottle", "025_mug", "031_spoon", "054_softball", "065-j_cups"]

@@ -1,16 +1,19 @@
 #!/usr/bin/env python
-"""Convex-decompose YCB objects (CoACD) into the build cache, one object per worker process.
+"""Convex-decompose objects (CoACD) and sample their surface point clouds into the build cache, one object per
+worker process: the asset pack's YCB objects and those of the drop-in folder (docs/objects.md).
 
     python tools/build_objects.py [--objects all|ycb5|a,b] [--jobs 2] [--force] [--method coacd|hull]
 
-Prints per-object time and piece count; writes runs/results/objects_build-<n>objects-<date>.json.
-Cached objects (same parameters and mesh) are skipped, so an interrupted build resumes.
+Prints what it derived from each drop-in mesh, then per-object time and piece count; writes
+runs/results/objects_build-<n>objects-<date>.json. Cached objects (same parameters and mesh) are skipped, so an
+interrupted build resumes.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing
 import os
 import sys
 import time
@@ -18,15 +21,21 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from crossdex.errors import CrossDexError
-from crossdex.objects.catalog import DecomposeCfg, load_mesh, load_objects_cfg, resolve_objects
+from crossdex.objects.build import build_object
+from crossdex.objects.catalog import MassCfg, load_mesh, load_objects_cfg, object_info, resolve_objects
+from crossdex.objects.decompose import mass_properties
 from crossdex.results import write_result
 
 
-def _work(name: str, cfg: DecomposeCfg, force: bool) -> tuple[str, int, float, bool]:
-    from crossdex.objects.decompose import decompose
-
-    d = decompose(name, cfg, force=force)
-    return name, len(d.paths), d.seconds, d.cached
+def _describe(name: str, mass: MassCfg) -> str:
+    """One line of what a drop-in object's catalogue entry holds (all derived from its mesh)."""
+    info = object_info(name)
+    size = " x ".join(f"{e:.3f}" for e in info.extents)
+    volume = "open mesh" if info.volume is None else f"{info.volume * 1e6:.1f} cm^3"
+    com = ", ".join(f"{c:.3f}" for c in info.com)
+    return (f"  {name:28s} drop-in {info.mesh_path.name}: {size} m, {volume}, centre of mass ({com}) m, "
+            f"{info.faces} faces, {'watertight' if info.watertight else 'not watertight'}, "
+            f"{mass_properties(name, mass).mass:.3g} kg")
 
 
 def _cost(name: str) -> float:
@@ -49,12 +58,15 @@ def main(argv: list[str] | None = None) -> int:
         dcfg = cfg.decompose if args.method is None else dataclasses.replace(cfg.decompose, method=args.method)
         names = resolve_objects(args.objects or cfg.objects)
         names.sort(key=_cost, reverse=True)
+        described = [_describe(n, cfg.mass) for n in names if object_info(n).dropin]
     except CrossDexError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     jobs = max(1, min(args.jobs, len(names)))
     # One OpenMP thread per worker (set before the workers import coacd); quiet CoACD.
     os.environ["OMP_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // jobs))
+    if described:
+        print("\n".join(described), flush=True)
     print(f"decomposing {len(names)} objects with {jobs} processes, method {dcfg.method}", flush=True)
 
     t0 = time.perf_counter()
@@ -62,8 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     seconds: dict[str, float] = {}
     cached: list[str] = []
     failed: dict[str, str] = {}
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(_work, n, dcfg, args.force): n for n in names}
+    # Spawned, not forked, workers: a fork of a process in which CoACD's OpenMP threads have run can hang in CoACD.
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(build_object, n, dcfg, cfg.points, args.force): n for n in names}
         for fut in as_completed(futures):
             name = futures[fut]
             try:

@@ -23,8 +23,10 @@ rm -rf .devassets && mkdir -p .devassets/assets/objects/ycb .devassets/cache/obj
 cp -r "$assets/robots" "$assets/README.md" "$assets/robots_manifest.json" .devassets/assets/
 cp "$assets/objects/ycb/objects.json" .devassets/assets/objects/ycb/
 cp -r "$reference" .devassets/reference
+dropin="${CROSSDEX_OBJECTS:-$assets/objects/custom}"  # objects added by mesh (docs/objects.md)
 for o in $objs; do
-  cp -r "$assets/objects/ycb/$o" .devassets/assets/objects/ycb/
+  if [ -d "$assets/objects/ycb/$o" ]; then cp -r "$assets/objects/ycb/$o" .devassets/assets/objects/ycb/
+  else mkdir -p .devassets/assets/objects/custom && cp -r "$dropin/$o" .devassets/assets/objects/custom/; fi
   cp -r "$cache/objects/$o" .devassets/cache/objects/
 done
 # the k = 9 nets (every objective) ride with .devassets; the k ablation's go to .devnets/n1, n2, ... of at most

@@ -1,4 +1,5 @@
-"""YCB objects: catalog, convex decomposition (CoACD), mass / inertia, MuJoCo bodies, surface point clouds.
+"""Objects (the asset pack's YCB objects and any added by mesh in the drop-in folder): catalog, convex
+decomposition (CoACD), mass / inertia, MuJoCo bodies, surface point clouds.
 
 See docs/objects.md. Heavy dependencies (coacd, torch) are imported only where used.
 """

@@ -1,13 +1,13 @@
-"""The YCB object catalog (names, metadata, named sets), the repaired mesh, and ``cfg/objects.yaml``.
+"""The object catalog (names, metadata, named sets), the repaired mesh, and ``cfg/objects.yaml``.
 
-The asset pack lists 45 objects in ``objects/ycb/objects.json``; each mesh is ``objects/ycb/<name>/mesh.stl``
-(metres, base_link frame, z up, resting on z = 0).
+The asset pack lists the YCB objects in ``objects/ycb/objects.json``; each mesh is ``objects/ycb/<name>/mesh.stl``
+(metres, base_link frame, z up, resting on z = 0). Objects of the drop-in folder (:mod:`crossdex.objects.dropin`)
+join them by name, every field derived from their mesh.
 """
 
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +18,10 @@ import trimesh
 
 from crossdex.config import from_dict, read_yaml
 from crossdex.errors import AssetError, ConfigError, UnknownNameError
+from crossdex.objects import dropin
+from crossdex.objects.meshfile import read_mesh
 from crossdex.paths import CFG_DIR, asset_root
+from crossdex.shipped import file_sha256
 
 CONFIG_PATH = CFG_DIR / "objects.yaml"
 
@@ -123,18 +126,22 @@ def default_cfg() -> ObjectsCfg:
 
 @dataclass(frozen=True)
 class ObjectInfo:
-    """Metadata of one YCB object from ``objects.json`` (lengths in metres, object = base_link frame)."""
+    """Metadata of one object (lengths in metres, object = base_link frame): a YCB object's from ``objects.json``,
+    a drop-in object's derived from its mesh."""
 
     name: str
     mesh_path: Path
     bbox_min: tuple[float, float, float]
     bbox_max: tuple[float, float, float]
     extents: tuple[float, float, float]
-    watertight: bool  # of the pack's mesh as stored (see load_mesh for the repaired one)
+    watertight: bool  # of the mesh as stored (see load_mesh for the repaired one)
     volume: float | None  # m^3, watertight meshes only
-    com: tuple[float, float, float]  # URDF inertial origin (the pack's placeholder inertial)
-    pack_mass_kg: float  # 0.1 placeholder for every object
+    com: tuple[float, float, float]  # YCB: URDF inertial origin (the pack's placeholder); drop-in: the mesh's
+    pack_mass_kg: float  # YCB: 0.1 placeholder for every object; drop-in: its mass_kg, else density x volume
     faces: int
+    mass_kg: float | None = None  # a drop-in object's own mass (object.yaml), used instead of cfg's mass
+    density_kg_m3: float | None = None  # a drop-in object's own density (object.yaml), likewise
+    dropin: bool = False  # from the drop-in folder
 
 
 def _ycb_dir() -> Path:
@@ -156,28 +163,52 @@ def _catalog() -> dict[str, dict[str, Any]]:
     return _read_catalog(_ycb_dir() / "objects.json")
 
 
+def _dropins() -> dict[str, Path]:
+    return dropin.dropin_folders(taken={*_catalog(), *OBJECT_SETS})
+
+
 def object_names() -> list[str]:
-    """All object names in the pack (45), sorted."""
-    return sorted(_catalog())
+    """All object names, sorted: the asset pack's and the drop-in folder's."""
+    return sorted([*_catalog(), *_dropins()])
 
 
-def object_info(name: str) -> ObjectInfo:
-    """Metadata of ``name``; unknown names raise :class:`UnknownNameError`, a missing mesh :class:`AssetError`."""
-    catalog = _catalog()
-    if name not in catalog:
-        raise UnknownNameError("object", name, catalog)
-    e = catalog[name]
-    mesh_path = _ycb_dir() / e["mesh"]
-    if not mesh_path.is_file():
-        raise AssetError(f"mesh of object {name!r} not found: {mesh_path}")
-
+def _info(name: str, e: dict[str, Any], mesh_path: Path, **extra: Any) -> ObjectInfo:
     def vec(key: str) -> tuple[float, float, float]:
         return tuple(float(v) for v in e[key])  # type: ignore[return-value]
 
     return ObjectInfo(name=name, mesh_path=mesh_path, bbox_min=vec("bbox_min_m"), bbox_max=vec("bbox_max_m"),
                       extents=vec("extents_m"), watertight=bool(e["watertight"]),
                       volume=None if e.get("volume_m3") is None else float(e["volume_m3"]), com=vec("com_xyz_m"),
-                      pack_mass_kg=float(e["mass_kg"]), faces=int(e["faces"]))
+                      pack_mass_kg=float(e["mass_kg"]), faces=int(e["faces"]), **extra)
+
+
+def _dropin_info(name: str, folder: Path) -> ObjectInfo:
+    mesh_path = dropin.dropin_mesh(name, folder)
+    own = dropin.dropin_cfg(name, folder)
+    fields = dropin.derived_fields(name, mesh_path)
+    volume = fields["volume_m3"]
+    if own.mass_kg is not None:
+        mass = own.mass_kg
+    else:  # the hull's volume for an open mesh, as mass_properties
+        solid = volume if volume is not None else float(read_mesh(mesh_path).convex_hull.volume)
+        mass = (own.density_kg_m3 or default_cfg().mass.density_kg_m3) * solid
+    return _info(name, {**fields, "mass_kg": mass}, mesh_path, mass_kg=own.mass_kg,
+                 density_kg_m3=own.density_kg_m3, dropin=True)
+
+
+def object_info(name: str) -> ObjectInfo:
+    """Metadata of ``name``; unknown names raise :class:`UnknownNameError`, a missing mesh :class:`AssetError`."""
+    catalog = _catalog()
+    if name not in catalog:
+        dropins = _dropins()
+        if name in dropins:
+            return _dropin_info(name, dropins[name])
+        raise UnknownNameError("object", name, [*catalog, *dropins])
+    e = catalog[name]
+    mesh_path = _ycb_dir() / e["mesh"]
+    if not mesh_path.is_file():
+        raise AssetError(f"mesh of object {name!r} not found: {mesh_path}")
+    return _info(name, e, mesh_path)
 
 
 def object_set_names() -> list[str]:
@@ -193,7 +224,7 @@ def resolve_objects(spec: str | list[str] | tuple[str, ...]) -> list[str]:
             return list(OBJECT_SETS[spec])
         spec = [s.strip() for s in spec.split(",") if s.strip()]
     names = list(dict.fromkeys(spec))
-    valid = _catalog()
+    valid = object_names()
     for name in names:
         if name not in valid:
             raise UnknownNameError("object", name, [*valid, *object_set_names()])
@@ -210,32 +241,13 @@ def resolve_scene_objects(spec: str) -> list[str]:
 
 def mesh_sha256(name: str) -> str:
     """Content hash of the object's mesh file (part of every cache key)."""
-    return hashlib.sha256(object_info(name).mesh_path.read_bytes()).hexdigest()
+    return file_sha256(object_info(name).mesh_path)
 
 
 def load_mesh(name: str, repair: bool = True) -> trimesh.Trimesh:
-    """The object mesh in its frame; ``repair`` drops zero-volume components (see docs/objects.md).
-
-    The 12 pack meshes flagged non-watertight are a watertight body plus 1-3 two-triangle slivers
-    (a decimation artefact that shares an edge with the body); without them every mesh is watertight.
-    """
-    path = object_info(name).mesh_path
-    try:
-        mesh = trimesh.load_mesh(path, file_type="stl", process=True)
-    except Exception as exc:  # trimesh raises many types on bad files
-        raise AssetError(f"mesh {path} could not be read: {exc}") from exc
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise AssetError(f"mesh {path} holds no triangles")
-    if repair and not mesh.is_watertight:
-        parts = mesh.split(only_watertight=False)
-        keep = [p for p in parts if len(p.faces) >= 4 and abs(p.volume) > 1e-12]
-        if keep:
-            fixed = trimesh.util.concatenate(keep) if len(keep) > 1 else keep[0]
-            fixed.merge_vertices()
-            if fixed.is_winding_consistent and fixed.volume < 0:
-                fixed.invert()
-            mesh = fixed
-    return mesh
+    """The object mesh in its frame; ``repair`` drops zero-volume components
+    (:func:`crossdex.objects.meshfile.read_mesh`, docs/objects.md)."""
+    return read_mesh(object_info(name).mesh_path, repair=repair)
 
 
 def mesh_bounds(name: str) -> np.ndarray:

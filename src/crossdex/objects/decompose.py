@@ -198,11 +198,12 @@ def mass_properties(name: str, cfg: MassCfg | None = None, *, repair: bool = Tru
     """Uniform-density mass properties of the (repaired) mesh, scaled to the configured mass.
 
     ``mode: fixed`` gives every object ``mass_kg`` (0.1 kg, as the paper's URDFs); ``density`` uses
-    ``density_kg_m3`` x volume. A mesh that is still open after repair uses its convex hull. ``scale`` sizes the
-    mesh uniformly about its frame origin first (object-scale randomization).
+    ``density_kg_m3`` x volume; a drop-in object's own ``mass_kg`` or ``density_kg_m3`` (its ``object.yaml``)
+    replaces either. A mesh that is still open after repair uses its convex hull. ``scale`` sizes the mesh
+    uniformly about its frame origin first (object-scale randomization).
     """
     cfg = default_cfg().mass if cfg is None else cfg
-    object_info(name)
+    info = object_info(name)
     mesh = load_mesh(name, repair=repair)
     if scale != 1.0:
         mesh = mesh.copy()
@@ -211,7 +212,12 @@ def mass_properties(name: str, cfg: MassCfg | None = None, *, repair: bool = Tru
     if not (mesh.is_watertight and mesh.volume > 0):
         mesh, source = mesh.convex_hull, "convex_hull"
     volume = float(mesh.volume)
-    mass = cfg.mass_kg if cfg.mode == "fixed" else cfg.density_kg_m3 * volume
+    if info.mass_kg is not None:  # a drop-in object's own mass or density wins over cfg's
+        mass = info.mass_kg
+    elif info.density_kg_m3 is not None:
+        mass = info.density_kg_m3 * volume
+    else:
+        mass = cfg.mass_kg if cfg.mode == "fixed" else cfg.density_kg_m3 * volume
     inertia = np.asarray(mesh.moment_inertia, dtype=np.float64) * (mass / volume)  # density-1 tensor, scaled
     return MassProperties(mass=float(mass), com=np.asarray(mesh.center_mass, dtype=np.float64),
                           inertia=inertia, volume=volume, source=source)
