@@ -12,6 +12,7 @@ import trimesh
 
 from conftest import load_tool
 from crossdex.errors import AssetError, ConfigError
+from crossdex.objects import dropin as dropin_module
 from crossdex.objects import mass_properties, object_info, object_names, resolve_objects
 from crossdex.objects.mjcf import object_spec
 from crossdex.paths import asset_root
@@ -76,14 +77,18 @@ def test_a_mesh_becomes_an_object_usable_by_name(dropin, tmp_path, capsys):
     assert np.isfinite(data.qpos).all()
 
 
-def test_density_override_and_an_edited_mesh(dropin):
+def test_density_override_and_an_edited_mesh(dropin, monkeypatch):
+    measured = []
+    measure = dropin_module._measure
+    monkeypatch.setattr(dropin_module, "_measure", lambda path: measured.append(path.parent.name) or measure(path))
     add_mesh(dropin, "dense", yaml="density_kg_m3: 1000\n", suffix="obj")
     assert mass_properties("dense").mass == pytest.approx(0.06)  # 1000 kg/m^3 x 60 cm^3
     add_mesh(dropin, "plain")
     assert object_info("plain").mass_kg is None and mass_properties("plain").mass == 0.1  # cfg's fixed mass
+    assert measured == ["dense", "plain"]  # once each: later calls read the stamp of the same mesh
     smaller = trimesh.creation.box(extents=(0.02, 0.02, 0.02)).apply_translation((0, 0, 0.01))
     smaller.export(dropin / "dense" / "mesh.obj")
-    assert object_info("dense").extents == pytest.approx((0.02, 0.02, 0.02))  # measured again
+    assert object_info("dense").extents == pytest.approx((0.02, 0.02, 0.02)) and measured[-1] == "dense"
 
 
 @pytest.mark.parametrize("case, error, match", [

@@ -22,7 +22,7 @@ from crossdex.config import from_dict, read_yaml
 from crossdex.errors import AssetError, ConfigError
 from crossdex.objects.meshfile import MESH_SUFFIXES, read_mesh
 from crossdex.paths import asset_root, cache_dir
-from crossdex.shipped import file_sha256
+from crossdex.shipped import atomic_write, file_sha256
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 RESERVED = ("all", "box")  # names the object arguments give another meaning
@@ -129,7 +129,6 @@ def derived_fields(name: str, mesh_path: Path) -> dict[str, Any]:
         pass  # missing or unreadable: measure
     fields = _measure(mesh_path)
     _check_frame(name, mesh_path, fields)
-    tmp = stamp.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"mesh_sha256": sha, "version": DERIVE_VERSION, "fields": fields}, indent=1))
-    tmp.replace(stamp)
+    record = json.dumps({"mesh_sha256": sha, "version": DERIVE_VERSION, "fields": fields}, indent=1)
+    atomic_write(stamp, lambda tmp: tmp.write_text(record))
     return fields
