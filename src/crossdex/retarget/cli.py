@@ -22,6 +22,7 @@ from pathlib import Path
 
 import torch
 
+from crossdex.config import positive_int
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.results import write_result
@@ -35,9 +36,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--hand", required=True, help="hand name, comma list, train, test or all")
     p.add_argument("--k", type=int, default=9, help="eigengrasp components used for sampling (1, 3, 9, 18, 36, 45)")
     p.add_argument("--objective", default="dexpilot", help=f"one of {', '.join(OBJECTIVES)}")
-    p.add_argument("--samples", type=int, default=50000)
-    p.add_argument("--epochs", type=int, default=200)
-    p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--samples", type=positive_int, default=50000)
+    p.add_argument("--epochs", type=positive_int, default=200)
+    p.add_argument("--batch", type=positive_int, default=256)
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1, help="labelling processes (one thread each)")

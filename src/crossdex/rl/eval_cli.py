@@ -21,6 +21,7 @@ from pathlib import Path
 
 import torch
 
+from crossdex.config import positive_int
 from crossdex.envs import GraspEnv
 from crossdex.envs.config import OWN_START, SUCCESS_RULES, start_settings
 from crossdex.envs.start_states import bank_summary, start_stages_option
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--ckpt", type=Path, required=True)
     p.add_argument("--hands", default="all", help="'all', 'train', 'test' or a comma-separated list")
     p.add_argument("--object", default=None, help="object (teacher) or objects, 'ycb5' or 'all' (student)")
-    p.add_argument("--envs-per-hand", type=int, default=128)
+    p.add_argument("--envs-per-hand", type=positive_int, default=128)
     add_episodes_argument(p, "--episodes")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--seed", type=int, default=1)
@@ -71,8 +72,6 @@ def main(argv: list[str] | None = None) -> dict:
                         "arm_rest_pose=[0,0,0.8,0,0,0] (results kept out of the tables)")
     p.add_argument("--results-dir", type=Path, default=None)
     args = p.parse_args(argv)
-    if args.envs_per_hand < 1:
-        p.error(f"--envs-per-hand {args.envs_per_hand}: give at least 1")
     try:
         stages = start_stages_option(args.start_stages, args.from_start_states)
         start = start_settings(args.start)

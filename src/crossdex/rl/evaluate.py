@@ -12,6 +12,7 @@ from typing import Callable
 
 import torch
 
+from crossdex.config import positive_int
 from crossdex.envs import GraspEnv
 from crossdex.envs.config import check_success_rule, start_settings
 from crossdex.errors import ConfigError, CrossDexError
@@ -25,7 +26,7 @@ PROGRESS_SECONDS = 10.0  # at most one progress line of an evaluation this often
 def add_episodes_argument(parser: argparse.ArgumentParser, option: str = "--eval-episodes",
                           what: str = "episodes per hand") -> None:
     """The episode count of an evaluation (``None`` unless given: :func:`evaluation_episodes` picks it)."""
-    parser.add_argument(option, type=int, default=None,
+    parser.add_argument(option, type=positive_int, default=None,
                         help=f"{what} (default: {FULL_EPISODES} on CUDA; on the CPU max(16, 2 x the envs per "
                              f"hand), at most {FULL_EPISODES})")
 

@@ -30,7 +30,7 @@ from typing import Any
 
 import torch
 
-from crossdex.config import from_dict, read_yaml
+from crossdex.config import from_dict, positive_int, read_yaml
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import load_hand
@@ -88,7 +88,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--method", default=None, choices=[*method_names(), NO_PRETRAIN],
                    help="pretraining method, checked against the checkpoint (default: inferred from it)")
     p.add_argument("--kl-coef", type=float, default=None, help=f"beta (default cfg/finetune.yaml: {cfg.kl_coef})")
-    p.add_argument("--iters", type=int, default=cfg.iterations, help="total PPO iterations (including resumed ones)")
+    p.add_argument("--iters", type=positive_int, default=cfg.iterations,
+                   help="total PPO iterations (including resumed ones)")
     p.add_argument("--envs", type=int, default=8192)
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--seed", type=int, default=0)
@@ -96,10 +97,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --run-dir")
     p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
     add_stop_at_argument(p)
-    p.add_argument("--save-interval", type=int, default=None)
+    p.add_argument("--save-interval", type=positive_int, default=None)
     add_episodes_argument(p, what="episodes in the final evaluation")
     add_eval_rules_argument(p)
-    p.add_argument("--eval-envs", type=int, default=None, help="envs for evaluation (default: the training env)")
+    p.add_argument("--eval-envs", type=positive_int, default=None,
+                   help="envs for evaluation (default: the training env)")
     p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
     p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="cfg/env.yaml settings that replace the pretrained policy's, e.g. arm_rest_pose=[0,0,0.8,0,0,0]")

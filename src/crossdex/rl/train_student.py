@@ -19,6 +19,7 @@ from pathlib import Path
 
 import torch
 
+from crossdex.config import positive_int
 from crossdex.envs import GraspEnv
 from crossdex.errors import ConfigError, CrossDexError, run_command
 from crossdex.hands import resolve_hands
@@ -42,7 +43,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--objects", default="ycb5", help="'all', 'ycb5', a comma-separated list of YCB names (or 'box')")
     p.add_argument("--hands", default="shadow,allegro,svh,ability", help="training hands")
     p.add_argument("--envs", type=int, default=8192)
-    p.add_argument("--iters", type=int, default=1000, help="total DAgger iterations (including resumed ones)")
+    p.add_argument("--iters", type=positive_int, default=1000, help="total DAgger iterations (including resumed ones)")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--experts", type=Path, default=None, help="object -> checkpoint YAML (default cfg/experts.yaml)")
@@ -51,9 +52,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true")
     p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
     add_stop_at_argument(p)
-    p.add_argument("--save-interval", type=int, default=None)
+    p.add_argument("--save-interval", type=positive_int, default=None)
     add_episodes_argument(p, what="episodes per hand (split over the objects)")
-    p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default <= 512)")
+    p.add_argument("--eval-envs", type=positive_int, default=None, help="envs per hand for evaluation (default <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
     add_eval_rules_argument(p)
     p.add_argument("--no-teacher-eval", dest="teacher_eval", action="store_false",

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from crossdex.config import parse_overrides
+from crossdex.config import parse_overrides, positive_int
 from crossdex.envs import GraspEnv, GraspEnvCfg, load_env_cfg
 from crossdex.envs.config import OWN_START, start_settings, start_values
 from crossdex.errors import ConfigError, CrossDexError, run_command
@@ -49,7 +49,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--object", required=True, help="YCB object name (or 'box')")
     p.add_argument("--hands", default="shadow,allegro,svh,ability", help="training hands, comma-separated")
     p.add_argument("--envs", type=int, default=8192)
-    p.add_argument("--iters", type=int, default=1000, help="total PPO iterations (including resumed ones)")
+    p.add_argument("--iters", type=positive_int, default=1000, help="total PPO iterations (including resumed ones)")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", type=Path, default=None, help="default: runs/teacher/<object>")
@@ -61,11 +61,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--time-limit", type=float, default=None,
                    help="minutes of training at most (checked between checkpoint chunks); evaluation comes after")
     add_stop_at_argument(p)
-    p.add_argument("--save-interval", type=int, default=None)
+    p.add_argument("--save-interval", type=positive_int, default=None)
     p.add_argument("--resume-with-new-settings", action="store_true",
                    help="resume although --env/--scene settings differ from the checkpoint's (e.g. a reward change)")
     add_episodes_argument(p, what="episodes per hand in the final evaluation")
-    p.add_argument("--eval-envs", type=int, default=None, help="envs per hand for evaluation (default: <= 512)")
+    p.add_argument("--eval-envs", type=positive_int, default=None,
+                   help="envs per hand for evaluation (default: <= 512)")
     p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
     add_eval_rules_argument(p, "consecutive,forced_lift")
     p.add_argument("--eval-starts", default=f"{OWN_START},official",
@@ -109,6 +110,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error(str(exc))  # one usage line, exit status 2
     if args.object != "box":
         object_info(args.object)  # an unknown object or a missing mesh fails here, before any hand is loaded
+    if args.eval_hands not in ("train", "train+test"):
+        resolve_hands(args.eval_hands)  # so does an unknown evaluation hand, not after training
     return args
 
 
