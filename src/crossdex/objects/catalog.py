@@ -184,7 +184,7 @@ def _info(name: str, e: dict[str, Any], mesh_path: Path, **extra: Any) -> Object
 
 def _dropin_info(name: str, folder: Path) -> ObjectInfo:
     mesh_path = dropin.dropin_mesh(name, folder)
-    own = dropin.dropin_cfg(name, folder)
+    own = dropin.dropin_cfg(folder)
     fields = dropin.derived_fields(name, mesh_path)
     volume = fields["volume_m3"]
     if own.mass_kg is not None:

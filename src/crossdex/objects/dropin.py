@@ -80,12 +80,12 @@ def _positive(value: float | None, key: str, where: str) -> None:
         raise ConfigError(f"{where}: {key} {value!r} must be a positive number")
 
 
-def dropin_cfg(name: str, folder: Path) -> DropInCfg:
-    """The object's ``object.yaml`` (all defaults without one); unknown keys and bad values are errors."""
+def dropin_cfg(folder: Path) -> DropInCfg:
+    """A drop-in object's ``object.yaml`` (all defaults without one); unknown keys and bad values are errors."""
     path = folder / "object.yaml"
     if not path.is_file():
         return DropInCfg()
-    where = f"{path}"
+    where = str(path)
     cfg = from_dict(DropInCfg, read_yaml(path), where=where)
     _positive(cfg.mass_kg, "mass_kg", where)
     _positive(cfg.density_kg_m3, "density_kg_m3", where)
