@@ -26,7 +26,7 @@ def checkout_status() -> str:
 
 
 def test_demo_lifts_the_mug_and_writes_result_and_strip_locally(tmp_path):
-    """No teacher of the mug ships yet: the scripted grasp through Shadow's shipped retarget net lifts it."""
+    """The scripted grasp (the demo without a teacher) lifts the mug through Shadow's shipped retarget net."""
     before = checkout_status()
     run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--policy", "scripted"],
                          capture_output=True, text=True, timeout=900, env={**os.environ, "CROSSDEX_OUT": str(tmp_path)})
@@ -50,3 +50,13 @@ def test_demo_refuses_a_missing_policy_in_one_line(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert run.returncode != 0 and run.stderr.strip().splitlines() == [
         f"error: --policy {tmp_path / 'no.pt'}: no such file (give a teacher checkpoint, 'scripted' or 'auto')"]
+
+
+def test_demo_drives_the_hand_with_the_shipped_mug_teacher(tmp_path):
+    """By default the demo uses the teacher that models/ ships for the mug, and it lifts the mug with Shadow."""
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "demo.py"), "--frames", "2"],
+                         capture_output=True, text=True, timeout=900, env={**os.environ, "CROSSDEX_OUT": str(tmp_path)})
+    assert run.returncode == 0, run.stderr[-2000:]
+    [result] = (tmp_path / "results").glob("demo-shadow-025_mug-*.json")
+    m = json.loads(result.read_text())["metrics"]
+    assert m["driver"] == "models/teacher-025_mug.pt" and m["lifted"] and m["longest_lift_steps"] >= 30, m

@@ -107,6 +107,7 @@ def policy_demo(hand: str, obj: str, policy_file: Path, steps: int, frames: int)
     env = env_from_settings(settings, num_envs=1, hands=[hand], objects=[obj], device="cpu", seed=0,
                             success_steps=NEVER)
     policy = policy_from_checkpoint(ckpt, env, "cpu")
+    steps = min(steps, env.max_episode_length - 1)  # its last step times the episode out (and resets the world)
     watch = Watch(env, set(np.linspace(0, steps - 1, frames).round().astype(int).tolist()))
     t0, step = time.time(), 0
     with torch.no_grad(), env.rest_pose_starts():
