@@ -442,3 +442,32 @@ def test_the_stretched_out_rest_pose_is_close_to_singular_for_the_palm():
         sigma[name] = approach_report.palm_reach_sigma(env)
     assert (sigma["rest"] < 0.01).all() and (sigma["bent"] > 0.05).all()  # m per rad
     assert (sigma["bent"] > 10 * sigma["rest"]).all()
+
+
+def test_a_bank_is_refused_once_what_it_was_captured_from_changes(tmp_path, monkeypatch):
+    import shutil
+
+    from crossdex.envs.start_states import StartStates, bank_inputs, load_start_states
+    from crossdex.hands import registry
+    from crossdex.paths import CFG_DIR
+
+    monkeypatch.setenv("CROSSDEX_CACHE", str(tmp_path))
+    n, nq = 3, 5
+    states = StartStates(qpos=torch.zeros(n, nq), qvel=torch.zeros(n, nq), targets=torch.zeros(n, 2),
+                         actions=torch.zeros(n, 4), mount_offset=torch.zeros(n, 3), object_xy0=torch.zeros(n, 2),
+                         stage=torch.full((n,), STAGE_NAMES.index("grasp")))
+    inputs = bank_inputs("box", "allegro")
+    assert {"cfg/hands/allegro.yaml", "robots/urdf/rm65_allegro_right.urdf", "object box"} <= set(inputs)
+    assert any(name.startswith("robots/meshes/allegro/") for name in inputs)  # the simulated meshes count too
+    save_start_states(states, start_states_path("box", "allegro"), inputs)
+    assert len(load_start_states("box", "allegro", nq, nq, 2, 4)) == n
+    hands = tmp_path / "hands"
+    shutil.copytree(CFG_DIR / "hands", hands)
+    with open(hands / "allegro.yaml", "a") as f:
+        f.write("# edited\n")
+    monkeypatch.setattr(registry, "HANDS_DIR", hands)
+    with pytest.raises(AssetError, match=r"captured before cfg/hands/allegro\.yaml changed: run `python tools/"
+                                         r"capture_start_states\.py --object box --hands allegro`"):
+        load_start_states("box", "allegro", nq, nq, 2, 4)
+    save_start_states(states, start_states_path("box", "allegro"))  # a bank that records no inputs is read as is
+    assert len(load_start_states("box", "allegro", nq, nq, 2, 4)) == n

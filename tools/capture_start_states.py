@@ -20,8 +20,8 @@ from dataclasses import replace
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.scripted_grasp import add_grasp_cli_args, approach_script, grasp_cli_inputs
-from crossdex.envs.start_states import (capture_grasp_states, capture_steps, parse_stages, save_start_states,
-                                        start_states_path)
+from crossdex.envs.start_states import (bank_inputs, capture_grasp_states, capture_steps, parse_stages,
+                                        save_start_states, start_states_path)
 from crossdex.errors import run_command
 
 
@@ -47,13 +47,14 @@ def main(argv: list[str] | None = None) -> dict[str, int]:
                        allow_standin_retarget=args.allow_standin_retarget)
     # the side script's stages come after the training episodes' 300 steps: a capture episode lasts long enough
     env = GraspEnv(replace(cfg, episode_length=max(cfg.episode_length, capture_steps(script, stages))), scene=scene)
+    inputs = {hand: bank_inputs(args.object, hand) for hand in hands}  # read before capturing: what it is made from
     states = capture_grasp_states(env, set_backs, script, rounds=args.rounds, stages=stages)
     kept = {}
     for hand, s in zip(hands, states):
         kept[hand] = len(s)
         tried = len(set_backs) * args.rounds * len(stages)
         if len(s):
-            path = save_start_states(s, start_states_path(args.object, hand))
+            path = save_start_states(s, start_states_path(args.object, hand), inputs[hand])
             print(f"{hand:>8}: kept {len(s)} of {tried} grasps -> {path}")
         else:
             print(f"{hand:>8}: kept none of {tried} grasps (nothing written)")

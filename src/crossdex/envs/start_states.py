@@ -8,12 +8,15 @@ reset noise and keeps, per hand, the states at the end of the closing phase in w
 are near the object and it still rests on the table ("grasp"; "pregrasp" adds the states before the closing, so the
 policy also practises closing the hand; "approach" and "reach" add states on the arm's way there, a reverse
 curriculum from the grasp back towards the rest pose). One ``.npz`` per hand and object under
-``<cache>/start_states/<object>/<hand>.npz``, read without pickle.
+``<cache>/start_states/<object>/<hand>.npz``, read without pickle. A bank records the fingerprint of what it was
+captured from (:func:`bank_inputs`: the hand's YAML, URDFs and meshes, the object's mesh) and is refused once that
+differs; a bank without one (captured before banks recorded it) is read as it is.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -24,6 +27,7 @@ import numpy as np
 import torch
 
 from crossdex.errors import AssetError
+from crossdex.inputs import changed_inputs, hand_inputs, inputs_fingerprint
 from crossdex.paths import cache_dir
 
 if TYPE_CHECKING:  # the env imports this module
@@ -85,11 +89,23 @@ def bank_summary(obj: str, hand: str) -> dict[str, str | int]:
     return {"path": str(path), "states": n, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()[:16]}
 
 
-def save_start_states(states: StartStates, path: Path) -> Path:
-    """Write ``states`` to ``path`` atomically (plain arrays, no pickle)."""
+def bank_inputs(obj: str, hand: str) -> dict[str, str]:
+    """Input -> sha256 of what a bank of ``hand`` on ``obj`` is captured from: the hand's inputs with its meshes
+    (:func:`crossdex.inputs.hand_inputs`) and the object's mesh (``box``: the primitive)."""
+    from crossdex.objects.catalog import mesh_sha256
+
+    return hand_inputs(hand, meshes=True) | {f"object {obj}": "box" if obj == "box" else mesh_sha256(obj)}
+
+
+def save_start_states(states: StartStates, path: Path, inputs: dict[str, str] | None = None) -> Path:
+    """Write ``states`` to ``path`` atomically (plain arrays, no pickle), with ``inputs`` (:func:`bank_inputs`) and
+    their fingerprint when given."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez(tmp, **{f.name: getattr(states, f.name).detach().cpu().numpy() for f in fields(states)})
+    arrays = {f.name: getattr(states, f.name).detach().cpu().numpy() for f in fields(states)}
+    if inputs is not None:
+        arrays |= {"inputs": np.array(json.dumps(inputs)), "inputs_sha256": np.array(inputs_fingerprint(inputs))}
+    np.savez(tmp, **arrays)
     os.replace(tmp, path)
     return path
 
@@ -106,9 +122,16 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
         with np.load(path, allow_pickle=False) as data:
             arrays = {f.name: torch.as_tensor(data[f.name], dtype=torch.int64 if f.name == "stage" else torch.float32)
                       for f in fields(StartStates)}
+            recorded = {k: str(data[k]) for k in ("inputs", "inputs_sha256") if k in data.files}
     except (OSError, ValueError, KeyError) as exc:
         raise AssetError(f"start states {path} are unreadable or older than their stage labels ({exc}): "
                          f"{hint}") from None
+    if "inputs_sha256" in recorded:
+        current = bank_inputs(obj, hand)
+        if recorded["inputs_sha256"] != inputs_fingerprint(current):
+            card = {"inputs": json.loads(recorded["inputs"])} if "inputs" in recorded else {}
+            raise AssetError(f"start states {path} were captured before {', '.join(changed_inputs(card, current))} "
+                             f"changed: {hint}")
     states = StartStates(**arrays)
     widths = {"qpos": nq, "qvel": nv, "targets": nu, "actions": num_actions, "mount_offset": 3, "object_xy0": 2}
     for name, width in widths.items():
