@@ -102,29 +102,20 @@ def test_lookup_order_and_stale_shipped_net(store, monkeypatch):
     assert find_retarget_net(HAND).source == "cache"
 
 
-def test_stale_cache_net_falls_back_to_the_shipped_one(store, monkeypatch):
+@pytest.mark.parametrize("recorded, note", [("other", "was built before"), ("none", "its card records no inputs")])
+def test_a_cache_net_of_other_or_unknown_inputs_falls_back_to_the_shipped_one(store, recorded, note):
     save_retarget_net(tiny_net(), {}, HAND)
     publish([HAND])
-    stale = {**net_inputs(HAND), YAML: "0" * 64}
-    save_retarget_net(tiny_net(seed=1), {"inputs": stale}, HAND)
-    choice = find_retarget_net(HAND)
-    assert choice.source == "shipped"
+    save_retarget_net(tiny_net(seed=1), {"inputs": {**net_inputs(HAND), YAML: "0" * 64}}, HAND)
+    if recorded == "none":
+        _, card_path = net_paths(HAND)
+        card = json.loads(card_path.read_text())
+        card_path.write_text(json.dumps({k: v for k, v in card.items() if not k.startswith("inputs")}))
+    assert find_retarget_net(HAND).source == "shipped"
     shutil.rmtree(store / "models")
     choice = find_retarget_net(HAND)
-    assert choice.weights is None and choice.stale == (YAML,) and "was built before" in choice.reason
-
-
-def test_cache_net_without_recorded_inputs_is_skipped(store):
-    save_retarget_net(tiny_net(), {}, HAND)
-    publish([HAND])
-    _, card_path = net_paths(HAND)
-    card = json.loads(card_path.read_text())
-    card_path.write_text(json.dumps({k: v for k, v in card.items() if not k.startswith("inputs")}))
-    choice = find_retarget_net(HAND)
-    assert choice.source == "shipped"
-    shutil.rmtree(store / "models")
-    choice = find_retarget_net(HAND)
-    assert choice.weights is None and "skipped: its card records no inputs" in choice.reason
+    assert choice.weights is None and note in choice.reason
+    assert choice.stale == ((YAML,) if recorded == "other" else ())
 
 
 def test_labels_are_relabelled_after_an_input_changes(store, monkeypatch):
