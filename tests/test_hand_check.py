@@ -78,6 +78,8 @@ def test_registered_hands_and_cli(capsys):
     assert main(["inspire"]) == 0
     out = capsys.readouterr().out
     assert "inspire: robots/hands/inspire_right.urdf:" in out and "6 mimic couplings: no findings" in out
+    assert main(["svh"]) == 0  # findings are warnings
+    assert "  link 'right_hand_p': principal moments" in capsys.readouterr().out
     assert main(["nohand"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("error: unknown hand 'nohand'")

@@ -15,7 +15,7 @@ Checked in both URDFs of a hand (``urdf``: arm + hand, simulated; ``hand_urdf``:
 
 :func:`warn_hand` emits one :class:`UrdfWarning` per hand that names the hand and its findings (file, link or joint,
 value), once per process, when the hand's scene is first built (``crossdex.scene.builder.build_scene_spec``); the
-hand still loads. The CLI prints the whole report and exits 1 if any hand has a finding.
+hand still loads. The CLI prints the whole report (exit status 0, findings or not; 2 for an unknown hand).
 """
 
 from __future__ import annotations
@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print("\n".join(format_report(hand, r) for hand, r in reports.items()))
-    return 1 if any(r.findings for rs in reports.values() for r in rs) else 0
+    return 0
 
 
 if __name__ == "__main__":
