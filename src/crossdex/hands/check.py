@@ -7,9 +7,9 @@ Checked in both URDFs of a hand (``urdf``: arm + hand, simulated; ``hand_urdf``:
 
 * each ``<inertial>``: mass finite and > 0; inertia finite, positive definite, its principal moments obeying the
   triangle inequality (``I1 + I2 >= I3``, to :data:`TRIANGLE_TOL`; a zero inertia is a point mass, fine on a link
-  without geometry); the centre of mass inside the link's geometry
-  bounding box (collision and visual meshes and primitives, in the link frame) widened by :data:`COM_MARGIN_M` plus
-  :data:`COM_MARGIN_FRAC` of its largest side; the radius of gyration at most the box's diagonal;
+  without geometry); the centre of mass inside the link's geometry bounding box (collision and visual meshes and
+  primitives, in the link frame) widened by :data:`COM_MARGIN_M` plus :data:`COM_MARGIN_FRAC` of its largest side;
+  the radius of gyration at most the box's diagonal;
 * each ``revolute`` / ``prismatic`` joint: a ``<limit>`` with finite ``lower < upper``;
 * each ``<mimic>``: it names a joint of the URDF other than its own, with a finite multiplier and offset.
 
