@@ -68,26 +68,29 @@ TEACHER_PY = $(if $(filter-out 1,$(GPUS)),NCCL_NVLS_ENABLE=0 $(BIN)/python -m to
 
 # EPISODES=N: episodes per hand of the final evaluation (default 512 on CUDA, fewer on the CPU: crossdex.rl.evaluate)
 EVAL_EPISODES = $(if $(EPISODES),--eval-episodes $(EPISODES),)
+# ARGS="...": more options of the command a target runs (teacher, teachers, distill, finetune, eval), e.g.
+# ARGS="--eval-hands train --eval-starts own --seed 1"
 
 teacher: $(STAMP)
 	$(TEACHER_PY) -m crossdex.rl.train_teacher --object $(OBJ) --hands $(HANDS) --envs $(ENVS) --iters $(ITERS) \
-		--device $(DEVICE) $(if $(RESUME),--resume,) $(if $(RECIPE),--recipe $(RECIPE),) $(EVAL_EPISODES)
+		--device $(DEVICE) $(if $(RESUME),--resume,) $(if $(RECIPE),--recipe $(RECIPE),) $(EVAL_EPISODES) $(ARGS)
 
 teachers: $(STAMP)   # one teacher per object side by side on one device (default the five ablation objects)
 	$(BIN)/python -m crossdex.rl.train_many --objects $(if $(filter command line,$(origin OBJS)),$(OBJS),ycb5) \
 		--hands $(HANDS) --envs $(ENVS) --iters $(ITERS) --device $(DEVICE) $(if $(RECIPE),--recipe $(RECIPE),) \
-		$(if $(MINUTES),--time-limit $(MINUTES),) $(if $(STREAMS),--scene stream_per_model=true,)
+		$(if $(MINUTES),--time-limit $(MINUTES),) $(if $(STREAMS),--scene stream_per_model=true,) $(ARGS)
 
 distill: $(STAMP)   # one student over OBJS (default the five ablation objects)
 	$(BIN)/python -m crossdex.rl.train_student --objects $(if $(filter command line,$(origin OBJS)),$(OBJS),ycb5) \
-		--hands $(HANDS) --envs $(ENVS) --iters $(ITERS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES)
+		--hands $(HANDS) --envs $(ENVS) --iters $(ITERS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES) \
+		$(ARGS)
 
 finetune: $(STAMP)
 	$(BIN)/python -m crossdex.rl.finetune --hand $(if $(filter command line,$(origin HAND)),$(HAND),leap) \
 		$(if $(FROM),--from $(FROM),) $(if $(filter command line,$(origin OBJ)),--object $(OBJ),) \
 		$(if $(METHOD),--method $(METHOD),) $(if $(BETA),--kl-coef $(BETA),) \
 		$(if $(filter command line,$(origin ITERS)),--iters $(ITERS),) \
-		--envs $(ENVS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES)
+		--envs $(ENVS) --device $(DEVICE) $(if $(RESUME),--resume,) $(EVAL_EPISODES) $(ARGS)
 
 tables: $(STAMP)   # published + local results -> runs/results.md; PUBLISH=1: docs/results alone -> docs/results.md
 	$(BIN)/python tools/make_tables.py $(if $(PUBLISH),--publish,)
@@ -100,7 +103,7 @@ eval: $(STAMP)
 	@test -n "$(CKPT)" || (echo "make eval needs CKPT=path/to/model_<iter>.pt" && exit 2)
 	$(BIN)/python -m crossdex.rl.eval_cli --ckpt $(CKPT) --device $(DEVICE) \
 		--hands $(if $(filter command line,$(origin HANDS)),$(HANDS),all) \
-		$(if $(filter command line,$(origin OBJ)),--object $(OBJ),) $(if $(EPISODES),--episodes $(EPISODES),)
+		$(if $(filter command line,$(origin OBJ)),--object $(OBJ),) $(if $(EPISODES),--episodes $(EPISODES),) $(ARGS)
 
 bench: $(STAMP)   # the headline: worlds in captured grasps of the mug (make start-states OBJ=025_mug first), step breakdown
 	$(BIN)/python tools/bench_env.py --device $(DEVICE) --object 025_mug --scenario grasp --breakdown \

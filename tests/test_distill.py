@@ -9,6 +9,7 @@ import torch
 
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
+from crossdex.paths import REPO_ROOT
 from crossdex.rl.experts import find_experts
 from crossdex.rl.student import StudentCfg, StudentPolicy
 
@@ -182,3 +183,8 @@ def test_teachers_trained_in_different_envs_are_refused(distilled, tmp_path):
     with pytest.raises(ConfigError, match=r"054_softball .* was trained with scene.hand_damping = 0.5, the teacher "
                                           r"of 025_mug with 0.1"):
         _env_settings({OBJECTS[0]: mug, OBJECTS[1]: tmp_path / "model_1.pt"})
+
+
+def test_an_object_without_a_run_falls_back_to_the_shipped_teacher(tmp_path):
+    found = find_experts(["025_mug"], registry=tmp_path / "no-experts.yaml", runs=tmp_path / "teachers")
+    assert found == {"025_mug": REPO_ROOT / "models" / "teacher-025_mug.pt"}

@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +29,7 @@ from crossdex.objects import decompose
 from crossdex.paths import output_dir, repo_relative
 from crossdex.render import orbit_camera, render_frame, save_png
 from crossdex.results import write_result
-from crossdex.shipped import MODELS_DIR
+from crossdex.shipped import shipped_teacher
 
 FRAME_SIZE = (240, 320)  # height, width of one view of the strip
 # the view: from the front left of the table, the object, the hand over it and the arm's elbow in frame
@@ -38,14 +37,6 @@ CAMERA = {"offset": (-0.1, 0.0, 0.28), "distance": 1.0, "azimuth": -110.0, "elev
 SET_BACK = 0.04  # the scripted palm's set-back (m): the middle of make grasp-check's three
 CRITERION_STEPS = 30  # lifted steps in a row that make a success (the paper's rule)
 NEVER = 10**6  # the demo's success_steps: its episode goes on after a success
-
-
-def shipped_teacher(obj: str, models_dir: Path = MODELS_DIR) -> Path | None:
-    """The newest trained teacher of ``obj`` that ``models/manifest.json`` lists, if any."""
-    manifest = models_dir / "manifest.json"
-    entries = json.loads(manifest.read_text()).get("models", []) if manifest.is_file() else []
-    mine = [e for e in entries if e.get("objects") == [obj]]
-    return models_dir / max(mine, key=lambda e: e.get("samples") or 0)["file"] if mine else None
 
 
 class Watch:

@@ -34,6 +34,14 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
         raise
 
 
+def shipped_teacher(obj: str, models_dir: Path = MODELS_DIR) -> Path | None:
+    """The compact teacher of ``obj`` that ``models/manifest.json`` lists (the one of most samples), if any."""
+    manifest = models_dir / "manifest.json"
+    entries = json.loads(manifest.read_text()).get("models", []) if manifest.is_file() else []
+    mine = [e for e in entries if e.get("objects") == [obj]]
+    return models_dir / max(mine, key=lambda e: e.get("samples") or 0)["file"] if mine else None
+
+
 def update_manifest(section: str, entries: list[dict[str, Any]], models_dir: Path) -> Path:
     """Enter ``entries`` under ``section`` of ``models_dir/manifest.json``, replacing those of the same ``file`` and
     keeping every other entry and section (sorted by file); read, modified and replaced atomically."""

@@ -2,7 +2,8 @@
 
 Sources, in order: an explicit ``object: checkpoint`` mapping (``cfg/experts.yaml``, paths relative to the repo
 root or absolute), then the newest ``model_<iter>.pt`` under ``<runs>/<object>/`` (``runs/teacher`` by default,
-where ``make teacher`` writes). An object with neither is refused, naming the objects that lack a teacher.
+where ``make teacher`` writes), then the teacher that ``models/`` ships for the object. An object with none is
+refused, naming the objects that lack a teacher.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from crossdex.errors import ConfigError
 from crossdex.paths import CFG_DIR, REPO_ROOT, output_dir
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.config import load_train_cfg
+from crossdex.shipped import shipped_teacher
 
 # Env settings a teacher and the student env must share (the policy observation and the action space).
 SHARED_ENV_KEYS = ("action_mode", "num_eigengrasps", "retarget_objective", "obs_hand_dof", "obs_embodiment_label",
@@ -43,14 +45,14 @@ def find_experts(objects: list[str], registry: Path | None = None, runs: Path | 
             if not ckpt.exists():
                 raise ConfigError(f"{path}: the teacher of {obj}, {ckpt}, does not exist")
         else:
-            ckpt = newest_checkpoint(runs / obj)
+            ckpt = newest_checkpoint(runs / obj) or shipped_teacher(obj)
         if ckpt is None:
             missing.append(obj)
         else:
             found[obj] = ckpt
     if missing:
         raise ConfigError(f"no teacher for {', '.join(missing)}: train it (make teacher OBJ=<name>) or map it to a "
-                          f"checkpoint in {path} (teachers are looked up in {runs}/<object>/model_<iter>.pt)")
+                          f"checkpoint in {path} (teachers are looked up in {runs}/<object>/model_<iter>.pt, then in models/)")
     return found
 
 
