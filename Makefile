@@ -112,8 +112,8 @@ bench: $(STAMP)   # the headline: worlds in captured grasps of the mug (make sta
 	$(BIN)/python tools/bench_retarget.py
 	$(BIN)/python tools/bench_student.py --device $(DEVICE) $(if $(filter cpu,$(DEVICE)),--batch 64 --steps 2,)
 
-render: $(STAMP)
-	MUJOCO_GL=egl $(BIN)/python tools/render_hands.py
+render: $(STAMP)   # each hand (HAND=name[,name]; default all) on the arm: runs/img/hands/<hand>.png and a montage
+	MUJOCO_GL=egl $(BIN)/python tools/render_hands.py --hands $(HAND)
 
 device-pack:   # everything a GPU-machine session needs (nets, objects, start states, wheels), packed: docs/training.md
 	bash tools/device/prepare.sh
