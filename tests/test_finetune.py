@@ -196,3 +196,16 @@ def test_env_overrides_change_the_finetuning_env_and_are_recorded(teacher, tmp_p
         finetune([*FINETUNE, "--from", str(ckpt), "--env", "num_envs=4"])
     with pytest.raises(ConfigError, match="unknown key 'arm_rest'"):
         finetune([*FINETUNE, "--from", str(ckpt), "--run-dir", str(tmp_path / "x"), "--env", "arm_rest=[0]"])
+
+
+def test_a_compact_model_finetunes_with_a_fresh_critic(teacher, capsys):
+    """models/ ships actors alone (crossdex.rl.model_file): finetuning from one starts the critic afresh."""
+    from crossdex.rl.model_file import compact_actor
+
+    root, ckpt = teacher
+    compact = compact_actor(ckpt, root / "compact.pt")
+    out = finetune([*FINETUNE, "--from", str(compact), "--iters", "1", "--run-dir", str(root / "ft-compact"),
+                    "--results-dir", str(root / "res-compact")])
+    assert "holds an actor alone (a compact model): the critic starts fresh" in capsys.readouterr().out
+    record = json.loads(out["result_path"].read_text())
+    assert record["config"]["load_critic"] is False and record["metrics"]["from"] == str(compact)

@@ -264,11 +264,15 @@ def main(argv: list[str] | None = None) -> dict:
     infos = {"hand": args.hand, "method": p.method, "kl_coef": p.kl_coef,
              "from": None if args.from_ckpt is None else str(args.from_ckpt)}
     runner = FinetuneRunner(env, train_cfg, infos, log_dir=str(p.run_dir), device=args.device)
+    load_critic = fcfg.load_critic and p.from_pretrained
     runner.run_overrides = inherited_overrides(p.pretrained, args.env, args.start_state_fraction, args.start_stages)
     if args.resume:
         resume(runner, p.run_dir, args.device)
     elif p.from_pretrained:
-        runner.alg.load(p.pretrained, {"actor": True, "critic": fcfg.load_critic}, strict=True)
+        if load_critic and "critic_state_dict" not in p.pretrained:
+            print(f"{args.from_ckpt} holds an actor alone (a compact model): the critic starts fresh")
+            load_critic = False
+        runner.alg.load(p.pretrained, {"actor": True, "critic": load_critic}, strict=True)
         runner.alg.reset_prior()
     kl_before = runner.alg.prior_kl(env.get_observations())
     t_train = time.time()
@@ -297,7 +301,7 @@ def main(argv: list[str] | None = None) -> dict:
                "run_id": runner.run_id}
     config = {"hand": args.hand, "objects": p.objects, "envs": args.envs, "iters": args.iters, "seed": args.seed,
               "device": args.device, "method": p.method, "from": infos["from"], "kl_coef": p.kl_coef,
-              "load_critic": fcfg.load_critic and p.from_pretrained, "resumed": args.resume, **p.settings,
+              "load_critic": load_critic, "resumed": args.resume, **p.settings,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective,
               "mount_noise_std": env.cfg.mount_noise_std, **start_state_config(args),
               **({"finetune_env_overrides": args.env} if args.env else {}), **runner.run_overrides,
