@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
@@ -27,5 +29,5 @@ def test_rollout_prints_its_plan_and_progress_with_an_eta(capsys, monkeypatch):
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[eval")]
     assert lines[0] == ("[eval allegro] 4 episodes per hand, rule consecutive, 30-step criterion: "
                         "4 episodes on 2 envs")
-    assert any(line.startswith("[eval allegro] 2/4 episodes, 0 s, ETA ") for line in lines)
+    assert any(re.match(r"\[eval allegro\] 2/4 episodes, \d+ s, ETA \d+ s$", line) for line in lines)
     assert lines[-1].startswith("[eval allegro] 4/4 episodes, ")

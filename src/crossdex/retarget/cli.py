@@ -25,6 +25,7 @@ import torch
 from crossdex.config import positive_int
 from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
+from crossdex.progress import progress_line
 from crossdex.results import write_result
 from crossdex.retarget.dataset import build_dataset, check_k
 from crossdex.retarget.objectives import OBJECTIVES
@@ -90,7 +91,8 @@ def run(args: argparse.Namespace) -> list[dict]:
         print(f"[{hand}] labelling {args.samples} poses (k={args.k}, {args.objective}, {args.solver})", flush=True)
 
         def progress(done: int, total: int, sec: float, hand: str = hand) -> None:
-            print(f"[{hand}]   {done}/{total} poses, {done / max(sec, 1e-9):.0f} poses/s", flush=True)
+            print(f"[{hand}]   {progress_line(done, total, sec, 'poses')} ({done / max(sec, 1e-9):.0f} poses/s)",
+                  flush=True)
 
         t_data = time.perf_counter()
         data = build_dataset(hand, args.k, args.objective, args.samples, args.seed, cfg, workers=args.workers,

@@ -29,6 +29,7 @@ from crossdex.errors import AssetError
 from crossdex.hands import load_hand
 from crossdex.human.skeleton import PoseShapeError
 from crossdex.paths import cache_dir, repo_relative
+from crossdex.progress import progress_line
 from crossdex.retarget.dataset import RetargetData, check_k
 from crossdex.retarget.inputs import changed_inputs, inputs_fingerprint, net_inputs
 from crossdex.retarget.objectives import OBJECTIVES, make_objective
@@ -203,7 +204,8 @@ def train_retarget_net(data: RetargetData, epochs: int = 200, batch: int = 256, 
             best, best_epoch = val, epoch
             best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
         if log and (epoch % 20 == 0 or epoch == epochs - 1):
-            log(f"epoch {epoch:4d}  train {loss.item():.5f}  val {val:.5f} rad^2  ({time.perf_counter() - t0:.0f} s)")
+            log(f"{progress_line(epoch + 1, epochs, time.perf_counter() - t0, 'epochs')}: train {loss.item():.5f}  "
+                f"val {val:.5f} rad^2")
     net.load_state_dict(best_state)
     net.eval()
     with torch.no_grad():

@@ -16,6 +16,7 @@ from crossdex.config import positive_int
 from crossdex.envs import GraspEnv
 from crossdex.envs.config import check_success_rule, start_settings
 from crossdex.errors import ConfigError, CrossDexError
+from crossdex.progress import progress_line
 
 Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> actions
 
@@ -41,13 +42,8 @@ def evaluation_episodes(episodes: int | None, device: str, envs_per_hand: int) -
     return min(FULL_EPISODES, max(16, 2 * envs_per_hand))
 
 
-def _duration(seconds: float) -> str:
-    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
-
-
 def _progress(label: str, counted: int, total: int, elapsed: float) -> None:
-    eta = _duration(elapsed * (total - counted) / counted) if counted else "unknown"
-    print(f"{label} {counted}/{total} episodes, {_duration(elapsed)}, ETA {eta}", flush=True)
+    print(f"{label} {progress_line(counted, total, elapsed, 'episodes')}", flush=True)
 
 
 def add_eval_rules_argument(parser: argparse.ArgumentParser, default: str = "consecutive") -> None:
