@@ -139,7 +139,7 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads for the optimizer")
     p.add_argument("--net-threads", type=int, default=os.cpu_count() or 1, help="torch threads for the CPU net timing")
     p.add_argument("--net-only", action="store_true",
-                   help="time the network only (no optimizer, no error: needs just torch, e.g. on the GPU machine)")
+                   help="time the network only (no optimizer, no error: needs just torch, e.g. on a GPU node)")
     p.add_argument("--out-dir", type=Path, default=None, help="default docs/results")
     args = p.parse_args()
     torch.set_num_threads(args.threads)

@@ -3,7 +3,7 @@
     python tools/plot_learning_curve.py runs/teacher/025_mug [--out runs/img/teacher_curve-025_mug.png]
 
 Reads every ``events.out.tfevents.*`` under the run folder (a resumed run adds files; later steps win), so the
-curve spans all sessions of the run. Samples per iteration come from ``--samples-per-iter`` (envs x steps per
+curve spans every resumed part of the run. Samples per iteration come from ``--samples-per-iter`` (envs x steps per
 env, 8192 x 8 by default).
 """
 

@@ -2,8 +2,8 @@
 
 One ``crossdex.rl.train_teacher`` process per object, all started together with the same arguments, each with its
 own run folder (``<runs-root>/<object>``, default ``runs/teacher/<object>``) and log (``<run>/train.log``). On one
-GPU the processes fill each other's idle time: four teachers of 8192 envs collected 1.9x as many samples per
-second together as one alone (H200, docs/training.md, stop 40), and they share the compiled kernels through the
+GPU the processes fill each other's idle time: four teachers of 8192 envs collected 1.8x as many samples per
+second together as one alone (H200, docs/findings.md), and they share the compiled kernels through the
 Warp cache (each compiles its modules in its own order, ``crossdex.sim.precompile``). Every other argument goes to
 each ``train_teacher`` as it is, e.g. ``--recipe grasp-curriculum --time-limit 15``; ``--stop-at`` gives them one
 common end. Exit status 1 if any run failed.
