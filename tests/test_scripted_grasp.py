@@ -1,6 +1,6 @@
 """A scripted grasp through the env's own action path lifts a box with several hands.
 
-The script (``crossdex.envs.scripted_grasp``): palm facing down over the box, down to 5 cm over its centre, set back
+The script (``crossdex.grasps.scripted``): palm facing down over the box, down to 5 cm over its centre, set back
 along the finger axis so the box sits under the fingers' base, close (GRAB's first eigengrasp from its minimum to its
 maximum, through the hand's retarget network or, on a fresh CI machine, the stand-in closure mapping), then up by
 15 cm, below the success band. Each hand tries two set-backs.
@@ -17,10 +17,9 @@ import torch
 from conftest import compiled_scene
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.contact_report import object_contacts
-from crossdex.envs.scripted_grasp import (GraspScript, along, arm_waypoints, grasp_hand_actions, height_reference,
-                                          object_extent, object_top, run_scripted_grasp, side_script,
-                                          side_waypoints)
+from crossdex.grasps.contacts import object_contacts
+from crossdex.grasps.scripted import (GraspScript, along, arm_waypoints, grasp_hand_actions, height_reference,
+                                     object_extent, object_top, run_scripted_grasp, side_script, side_waypoints)
 from crossdex.scene.config import load_scene_cfg
 from crossdex.scene.objects import BOX_HALF_SIZE
 
@@ -139,7 +138,7 @@ def test_a_pinch_closes_with_the_point_between_thumb_and_index_tips_at_the_objec
 def test_the_grasp_tools_refuse_a_pinch_from_the_side_with_one_usage_line(capsys):
     import argparse
 
-    from crossdex.envs.scripted_grasp import add_grasp_cli_args, grasp_cli_inputs
+    from crossdex.grasps.scripted import add_grasp_cli_args, grasp_cli_inputs
 
     p = argparse.ArgumentParser()
     add_grasp_cli_args(p, copies=1)

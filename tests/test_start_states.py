@@ -10,10 +10,10 @@ import pytest
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import GraspScript, side_script
-from crossdex.envs.start_states import (STAGE_NAMES, STAGES, capture_grasp_states, capture_steps, parse_stages,
-                                        save_start_states, start_states_path)
+from crossdex.envs.start_states import STAGE_NAMES, parse_stages, save_start_states, start_states_path
 from crossdex.errors import AssetError, ConfigError
+from crossdex.grasps.capture import STAGES, capture_grasp_states, capture_steps
+from crossdex.grasps.scripted import GraspScript, side_script
 
 HANDS = ["shadow", "allegro"]
 SET_BACKS = (0.04, 0.05)
@@ -363,7 +363,7 @@ def test_each_world_starts_from_the_bank_of_the_object_it_holds(tmp_path, monkey
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
     approach_report = approach_report_tool()
 
-    from crossdex.envs.scripted_grasp import grasp_hand_actions
+    from crossdex.grasps.scripted import grasp_hand_actions
 
     env = box_env(2 * len(HANDS))
     acts = grasp_hand_actions(env)

@@ -30,9 +30,9 @@ from crossdex.envs import GraspEnv
 from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.rewards import near_object
-from crossdex.envs.scripted_grasp import grasp_hand_actions
 from crossdex.envs.start_states import start_stages_option
 from crossdex.errors import run_command
+from crossdex.grasps.scripted import grasp_hand_actions
 from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
 from crossdex.scene.ik import reach
 

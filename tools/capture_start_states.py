@@ -1,8 +1,8 @@
 """Capture episode start states for ``start_state_fraction``: each hand closed around the object by the scripted grasp.
 
-Runs the approach and closing phases of ``crossdex.envs.scripted_grasp`` with the env's reset noise (object xy,
+Runs the approach and closing phases of ``crossdex.grasps.scripted`` with the env's reset noise (object xy,
 mount offset), ``--copies`` envs per set-back and hand, ``--rounds`` times, and keeps the states whose fingertips and
-palm are near the object while it still rests on the table (``crossdex.envs.start_states``); ``--stages
+palm are near the object while it still rests on the table (``crossdex.grasps.capture``); ``--stages
 pregrasp,grasp`` also keeps the open hand at grasp height, before it closes, and ``reach,approach`` the open hand on
 the arm's way from the rest pose (a reverse curriculum). Writes
 ``<cache>/start_states/<object>/<hand>.npz``; then train with, e.g., ``--env start_state_fraction=0.5``.
@@ -19,10 +19,10 @@ from dataclasses import replace
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import add_grasp_cli_args, approach_script, grasp_cli_inputs
-from crossdex.envs.start_states import (bank_inputs, capture_grasp_states, capture_steps, parse_stages,
-                                        save_start_states, start_states_path)
+from crossdex.envs.start_states import bank_inputs, parse_stages, save_start_states, start_states_path
 from crossdex.errors import run_command
+from crossdex.grasps.capture import capture_grasp_states, capture_steps
+from crossdex.grasps.scripted import add_grasp_cli_args, approach_script, grasp_cli_inputs
 
 
 def main(argv: list[str] | None = None) -> dict[str, int]:

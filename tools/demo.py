@@ -23,8 +23,8 @@ import numpy as np
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.envs.scripted_grasp import lift_script, object_com_height, run_scripted_grasp
 from crossdex.errors import ConfigError, run_command
+from crossdex.grasps.scripted import lift_script, object_com_height, run_scripted_grasp
 from crossdex.objects import decompose
 from crossdex.paths import output_dir, repo_relative
 from crossdex.render import orbit_camera, render_frame, save_png

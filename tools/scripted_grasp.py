@@ -1,6 +1,6 @@
 """Can each hand lift this object at all? A scripted power grasp (top-down or side), lifted into the success band.
 
-Runs ``crossdex.envs.scripted_grasp`` (IK waypoints for the arm, GRAB's first eigengrasp from open to closed through
+Runs ``crossdex.grasps.scripted`` (IK waypoints for the arm, GRAB's first eigengrasp from open to closed through
 the hand's trained retarget network) in the training env, one env per set-back, and lifts the palm so that a held
 object's centre of mass would reach the success height. Writes ``docs/results/scripted_grasp-<object>-<date>.json``
 (per hand and set-back: highest and final centre-of-mass height, success, the step an episode ended). A hand that
@@ -24,8 +24,8 @@ import crossdex  # noqa: F401  (first: it picks the headless GL backend before m
 import torch
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.grasp_env import NUM_ARM
-from crossdex.envs.scripted_grasp import add_grasp_cli_args, grasp_cli_inputs, lift_script, run_scripted_grasp
 from crossdex.errors import run_command
+from crossdex.grasps.scripted import add_grasp_cli_args, grasp_cli_inputs, lift_script, run_scripted_grasp
 from crossdex.results import write_result
 
 def step_list(text: str) -> tuple[int, ...]:

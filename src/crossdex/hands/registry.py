@@ -60,7 +60,7 @@ class HandCfg:
     actuated_joints: tuple[str, ...]
     coupled_joints: tuple[CoupledJoint, ...] = ()
     retarget: RetargetCfg = field(default_factory=RetargetCfg)
-    # added to every set-back of the scripted top-down power grasp (m; crossdex.envs.scripted_grasp): how much further
+    # added to every set-back of the scripted top-down power grasp (m; crossdex.grasps.scripted): how much further
     # back along the fingers this hand's palm centre must sit for its closed fingers to wrap the object
     grasp_set_back: float = 0.0
     # Per fingertip link, the human finger it follows in retargeting and fills in the observation

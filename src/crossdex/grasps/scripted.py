@@ -25,9 +25,9 @@ import torch
 
 from crossdex.config import parse_overrides
 from crossdex.envs.actions import unscale_from_limits
-from crossdex.envs.contact_report import object_contacts
 from crossdex.envs.grasp_env import GraspEnv
 from crossdex.errors import CrossDexError
+from crossdex.grasps.contacts import object_contacts
 from crossdex.hands import HandCfg, resolve_hands
 from crossdex.human.eigengrasp import Eigengrasp
 from crossdex.human.pinch import pinch_coordinates
@@ -43,7 +43,7 @@ HAND_POSES = ("power", "pinch")
 @dataclass(frozen=True)
 class GraspScript:
     """Palm heights (raised alike for a tall object, ``below_top``), the phases between the waypoints they make, and
-    the phase each capture stage ends (``crossdex.envs.start_states``)."""
+    the phase each capture stage ends (:mod:`crossdex.grasps.capture`)."""
 
     # top: approach, grasp and lift heights over the centre of mass; side: the approach over the object's top, the
     # grasp and the lift over the centre of mass (m)
@@ -58,7 +58,7 @@ class GraspScript:
                                                    (1, 2, "closed", 120))
     approach: str = "top"
     # the plan phase at whose end (reach: a quarter into it) each capture stage is taken: reach, approach, pregrasp,
-    # grasp (start_states.STAGE_NAMES)
+    # grasp (crossdex.envs.start_states.STAGE_NAMES)
     stage_phases: tuple[int, int, int, int] = (0, 0, 1, 2)
     # side: the palm's distance behind the object's face towards the arm at grasp (m), the way it comes in from
     # behind that (m), which horizontal way the fingers point (+1: left of the approach, -1: right) and the IK points
@@ -361,7 +361,7 @@ def run_scripted_grasp(env: GraspEnv, set_backs: tuple[float, ...], script: Gras
     Returns per hand, one entry per env: the object's final and highest centre-of-mass height (m; the highest before
     the episode ended), the control step at which the episode ended (-1: it did not) and whether it ended in
     success; with ``contacts_at`` (control steps), ``contacts``: per step, per env, what holds the object after that
-    step (:func:`crossdex.envs.contact_report.object_contacts`; ``null`` for an env whose episode had ended).
+    step (:func:`crossdex.grasps.contacts.object_contacts`; ``null`` for an env whose episode had ended).
     ``after_step(step)`` is called after every control step (e.g. to draw the worlds)."""
     gen = torch.Generator().manual_seed(seed)
     highest = torch.full((env.num_envs,), -np.inf)
