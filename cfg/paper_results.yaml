@@ -1,6 +1,6 @@
 # Success rates reported in the CrossDex paper (Yuan et al., "Cross-Embodiment Dexterous Grasping with Reinforcement
 # Learning", ICLR 2025, arXiv:2410.02479), as quoted in this project's issue 7 (not re-measured). `make tables`
-# (crossdex.tables) prints them beside ours. train = mean over the four training hands (Shadow, Allegro, SVH,
+# (crossdex.reports.tables) prints them beside ours. train = mean over the four training hands (Shadow, Allegro, SVH,
 # Ability); unseen = mean over LEAP and Inspire, zero-shot.
 main:
   state:   {objects: YCB-5, train: 0.892, unseen: 0.482}   # state teachers, CrossDex = the DexPilot row below

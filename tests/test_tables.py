@@ -9,7 +9,8 @@ import pytest
 from conftest import load_tool
 
 from crossdex.hands import registry
-from crossdex.tables import NOT_RUN, build_tables, load_results
+from crossdex.reports.page import build_tables
+from crossdex.reports.tables import NOT_RUN, load_results
 
 H100 = "NVIDIA H100 80GB HBM3"
 CROSSDEX = {"k": 9, "objective": "dexpilot", "action_mode": "eigengrasp"}  # what train_teacher records today

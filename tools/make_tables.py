@@ -11,7 +11,8 @@ import argparse
 from pathlib import Path
 
 from crossdex.paths import PUBLISHED_RESULTS_DIR, REPO_ROOT, output_dir
-from crossdex.tables import NOT_RUN, write_tables
+from crossdex.reports.page import write_tables
+from crossdex.reports.tables import NOT_RUN
 
 PUBLISHED_TABLES = REPO_ROOT / "docs" / "results.md"
 

@@ -23,7 +23,7 @@ class CheckpointError(CrossDexError):
 
 def new_run_id() -> str:
     """A name for one training run that its checkpoints keep across resumes and moves between machines
-    (``infos.run_id``), so that results of one run are pooled as one (:mod:`crossdex.tables`): UTC start time and
+    (``infos.run_id``), so that results of one run are pooled as one (:mod:`crossdex.reports.tables`): UTC start time and
     six random hex digits."""
     return f"{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{secrets.token_hex(3)}"
 

@@ -62,7 +62,7 @@ class CrossDexRunner(OnPolicyRunner):
         self.samples_per_iteration = env.num_envs * int(self.cfg["num_steps_per_env"]) * world_size
         self._samples_base, self._iterations_base = 0, 0
         # The run's --env/--scene/--ppo overrides (train_teacher sets them), saved as infos.overrides so that an
-        # evaluation of the checkpoint can name the training recipe (crossdex.tables).
+        # evaluation of the checkpoint can name the training recipe (crossdex.reports.tables).
         self.run_overrides: dict = {}
         self.run_id = new_run_id()  # kept by the checkpoints; a resume takes the checkpoint's
         if arm_init_std is not None:

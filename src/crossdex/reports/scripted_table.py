@@ -11,7 +11,7 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
-from crossdex.tables import DASH, Result, Table, group_by, paper_order
+from crossdex.reports.tables import DASH, Result, Table, group_by, paper_order
 
 KIND = "scripted_grasp"
 NOTE = ("`tools/scripted_grasp.py`: IK waypoints for the arm, the hand closed through its retarget network, no reset "
