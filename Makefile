@@ -17,7 +17,7 @@ ITERS   ?= 1000
 GPUS    ?= 1
 DEVICE  ?= $(shell $(BIN)/python -c "import torch; print('cuda:0' if torch.cuda.is_available() else 'cpu')" 2>/dev/null || echo cpu)
 
-.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget hand-check teacher teachers distill finetune tables publish eval bench render device-pack clean
+.PHONY: setup test test-fast demo grasp-check start-states fall-report approach-report assets retarget hand-check teacher teachers distill finetune tables publish eval bench render bundle bundle-commit clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -115,8 +115,11 @@ bench: $(STAMP)   # the headline: worlds in captured grasps of the mug (make sta
 render: $(STAMP)   # each hand (HAND=name[,name]; default all) on the arm: runs/img/hands/<hand>.png and a montage
 	MUJOCO_GL=egl $(BIN)/python tools/render_hands.py --hands $(HAND)
 
-device-pack:   # everything a GPU-machine session needs (nets, objects, start states, wheels), packed: docs/training.md
-	bash tools/device/prepare.sh
+bundle:   # everything a run on a GPU node without internet needs (wheels, assets, objects, nets, start states) in parts: docs/offline.md
+	bash tools/offline/bundle.sh
+
+bundle-commit:   # record the tree's commit in the bundle before sending the tree to the node: docs/offline.md
+	bash tools/offline/bundle.sh commit
 
 clean:
 	rm -rf .cache .pytest_cache

@@ -331,7 +331,7 @@ def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
     assert args.env["start_state_fraction"] == 0.25 and args.env["arm_rest_pose"] == [0.0, 0.0, 0.8, 0.0, 0.0, 0.0]
     assert args.scene == {"hand_damping": 0.2, "substeps": 2, "contact_solref": [0.02, 1.0]}  # ARGS' and these
     assert args.recipe == "grasp-curriculum"
-    # a flag given twice adds to the first (tools/device/launch.sh appends a teacher's own arguments), the later
+    # a flag given twice adds to the first (tools/offline/start.sh appends a teacher's own arguments), the later
     # value of a key winning
     args = parse_args([*ARGS, "--scene", "substeps=2", "cone=elliptic", "--scene", "substeps=8",
                        "--env", "episode_length=200", "--env", "success_steps=10"])
