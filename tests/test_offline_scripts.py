@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-STUB = 'echo "TAG=${TAG:-} $*" > $JOB_DIR/args; echo "$CROSSDEX_COMMIT" > $JOB_DIR/commit\n'
+STUB = ('echo "TAG=${TAG:-} $*" > $JOB_DIR/args; echo "$CROSSDEX_COMMIT" > $JOB_DIR/commit\n'
+        'echo "${AFTER:-}" > $JOB_DIR/after\n')
 
 
 @pytest.fixture()
@@ -62,6 +63,13 @@ def test_a_tagged_object_is_a_second_teacher_with_its_own_arguments(tree):
 def test_the_student_benchmark_is_a_job_of_its_own(tree):
     jobs = start(tree, OBJS="", BENCH_STUDENT="1")
     assert jobs == {"bench-student": "TAG= bench-student --device cuda --steps 10"}
+
+
+def test_a_benchmark_after_the_others_waits_for_every_other_job(tree):
+    jobs = start(tree, OBJS="025_mug 031_spoon", CHECK="1", BENCH="--envs 8192 --steps 50", BENCH_AFTER="1")
+    assert jobs["bench"] == "TAG= bench --envs 8192 --steps 50"
+    after = (tree.parent / "node" / "jobs" / "bench" / "after").read_text().split()
+    assert sorted(after) == ["025_mug", "031_spoon", "step-graph-check"]
 
 
 def test_a_start_needs_a_deadline(tree):

@@ -13,7 +13,8 @@
 # TAGs can share the GPU: each gets its own warp kernel cache.
 # distill and finetune take each object's teacher from $NODE_DIR/runs/<obj>/model_N.pt (trained on this node) or
 # else $NODE_DIR/ckpt-in/<obj>-model_N-slim.pt; finetune: PRETRAINED=0 is the No-Pretrain comparison (the teacher's
-# env settings, random weights). START_AT=unix time: wait until then (e.g. until teachers beside it have stopped).
+# env settings, random weights). START_AT=unix time: wait until then (e.g. until teachers beside it have stopped);
+# AFTER="job ...": wait until those jobs have ended (their jobs/<name>/rc), e.g. a benchmark that should run alone.
 set -uo pipefail
 source tools/offline/lib.sh
 mode=$1; shift
@@ -43,6 +44,10 @@ if [ -n "${START_AT:-}" ]; then
   echo "waiting until $(date -u -d @$START_AT +%H:%M:%S) UTC"
   while [ "$(date +%s)" -lt "$START_AT" ]; do sleep 5; done
 fi
+for other in ${AFTER:-}; do
+  echo "waiting for $other to end"
+  while [ ! -e $node/jobs/$other/rc ]; do sleep 5; done
+done
 if [ "$mode" = bench ] || [ "$mode" = bench-student ] || [ "$mode" = check ]; then
   # line by line into OUT_DIR/<mode>.log (appended), so a job cut short still leaves what was measured
   declare -A tools=([bench]=tools/bench_env.py [bench-student]=tools/bench_student.py [check]=tools/check_step_graph.py)

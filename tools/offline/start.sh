@@ -22,7 +22,8 @@
 #            comparison from scratch; FINETUNE_ARGS: more finetune arguments)
 #   THEN=s   DISTILL and FINETUNE wait for the teachers of OBJS to stop and then train for THEN seconds (without THEN
 #            they start at once and stop at the deadline: teachers brought in)
-#   BENCH="bench_env args": also a benchmark job (tools/bench_env.py); BENCH_STUDENT=1: the student's update
+#   BENCH="bench_env args": also a benchmark job (tools/bench_env.py; BENCH_AFTER=1: once every other job of this
+#            start has ended, so that it measures the GPU alone); BENCH_STUDENT=1: the student's update
 #            (tools/bench_student.py); CHECK=1: the CUDA-graph step against the eager one (tools/check_step_graph.py)
 #   EPISODES (512) evaluation episodes per hand, SAVE (25) the checkpoint interval in iterations
 # Each job writes to $NODE_DIR/jobs/<name>/ (its archive run-<name>.tgz, checkpoint, rc when done), its output to
@@ -55,8 +56,9 @@ start_job() {  # name, then the job.sh arguments: detached, output in logs/<name
   # the redirections on the subshell itself: nothing of it holds this shell's output open
   (cd $tree && JOB_DIR=$dir CROSSDEX_COMMIT=$commit NODE_DIR=$node exec setsid nohup bash -c \
     'bash tools/offline/job.sh "$@"; echo $? > "$JOB_DIR/rc"' job "$@") > $node/logs/$name.log 2>&1 < /dev/null &
-  echo "started $name: job.sh $*"
+  started+=("$name"); echo "started $name: job.sh $*"
 }
+started=()
 train_hard=$(( stop_at - now + eval_s ))  # a training job's cap: to its stop, then its evaluation
 for spec in ${OBJS:-}; do
   o=${spec%@*}; tag=; [ "$spec" != "$o" ] && tag=${spec#*@}; name=$o${tag:+-$tag}
@@ -85,8 +87,11 @@ for spec in ${FINETUNE:-}; do  # hand:object[:no_pretrain]
   START_AT=$then_at HARD=$then_hard PRETRAINED=$([ "$how" = no_pretrain ] && echo 0 || echo 1) start_job $name \
     finetune $name $hand $obj --stop-at $then_stop ${FINETUNE_ARGS:-}
 done
-if [ -n "${BENCH:-}" ]; then HARD=$train_hard start_job bench bench $BENCH; fi
 if [ "${BENCH_STUDENT:-0}" = 1 ]; then HARD=$eval_s start_job bench-student bench-student --device cuda --steps 10; fi
 if [ "${CHECK:-0}" = 1 ]; then HARD=$eval_s start_job step-graph-check check --envs 1024 --steps 48 --object 025_mug; fi
+if [ -n "${BENCH:-}" ]; then  # last, so that BENCH_AFTER=1 waits for all the others
+  after=; [ "${BENCH_AFTER:-0}" = 1 ] && after="${started[*]}"
+  AFTER=$after HARD=$train_hard start_job bench bench $BENCH
+fi
 echo "commit $commit; training stops at $(date -u -d @$stop_at +%H:%M:%S) UTC${then_at:+; students and finetunes \
 train $(date -u -d @$then_at +%H:%M:%S)-$(date -u -d @$then_stop +%H:%M:%S)}"
