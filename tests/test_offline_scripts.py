@@ -166,3 +166,22 @@ def test_gather_copies_each_finished_job_once_within_the_caps(tree, tmp_path):
     shutil.rmtree(out)
     sh(tree, "watch.sh", OUTPUT_DIR=str(out), WAIT="0")  # no caps: b now, a not again
     assert sorted(p.name for p in out.iterdir()) == ["run-b.tgz"]
+
+
+def test_a_gathered_kernel_cache_is_unpacked_into_the_next_nodes_cache(tree, tmp_path):
+    kernels = tmp_path / "node" / "kernels" / "wp_abc"
+    kernels.mkdir(parents=True)
+    (kernels / "module.o").write_bytes(os.urandom(3000))
+    (kernels / "module.cu").write_text("// a source warp regenerates")
+    out = tmp_path / "out"
+    sh(tree, "gather.sh", OUTPUT_DIR=str(out), KERNELS="1", PART_SIZE="2K")
+    parts = sorted(p.name for p in out.glob("kernels.*"))
+    assert len(parts) == 2 and (out / "index" / "kernels.sha256").exists()
+    (tree / ".bundle" / "index").mkdir(parents=True)
+    for p in parts:
+        shutil.copy(out / p, tree / ".bundle" / p)
+    shutil.copy(out / "index" / "kernels.sha256", tree / ".bundle" / "index")
+    sh(tree, "unpack.sh", NODE_DIR=str(tmp_path / "next"))
+    cache = tmp_path / "next" / "kernels" / "wp_abc"
+    assert (cache / "module.o").read_bytes() == (kernels / "module.o").read_bytes()
+    assert not (cache / "module.cu").exists()

@@ -19,8 +19,8 @@ set -uo pipefail
 source tools/offline/lib.sh
 mode=$1; shift
 case $mode in teacher) NAME=$1${TAG:+-$TAG};; eval|distill|finetune) NAME=$1;; *) NAME=$mode;; esac
-OUT_DIR=${JOB_DIR:-$node/jobs/$NAME}; logs=$node/logs
-mkdir -p "$OUT_DIR" $logs $node/cache
+dest=${JOB_DIR:-$node/jobs/$NAME}; logs=$node/logs
+mkdir -p "$dest" $logs $node/cache
 export PYTHONPATH=$node/site:$PWD/src CROSSDEX_ASSETS=$node/data/assets CROSSDEX_REFERENCE=$node/data/reference
 export CROSSDEX_CACHE=$node/cache CROSSDEX_COMMIT=${CROSSDEX_COMMIT:-$(tree_commit)}
 export WARP_CACHE_PATH=$node/kernels
@@ -35,10 +35,10 @@ teacher_of() {  # an object's teacher: its newest checkpoint trained here, else 
     | tail -1
 }
 pack_run() {  # NAME LOG PATTERN [more files in logs/]: the newest runs/NAME/PATTERN checkpoint, slim, and the run's
-  # archive (run folder without checkpoints, results, log) into OUT_DIR
+  # archive (run folder without checkpoints, results, log) into JOB_DIR
   local ck; ck=$(ls -v $node/runs/$1/$3 2>/dev/null | tail -1)
-  [ -n "$ck" ] && slim $ck "$OUT_DIR/$1-$(basename $ck .pt)-slim.pt"
-  tar czf "$OUT_DIR/run-$1.tgz" -C $node --exclude='*.pt' runs/$1 results/$1 logs/$(basename $2) "${@:4}"
+  [ -n "$ck" ] && slim $ck "$dest/$1-$(basename $ck .pt)-slim.pt"
+  tar czf "$dest/run-$1.tgz" -C $node --exclude='*.pt' runs/$1 results/$1 logs/$(basename $2) "${@:4}"
 }
 if [ -n "${START_AT:-}" ]; then
   echo "waiting until $(date -u -d @$START_AT +%H:%M:%S) UTC"
@@ -49,13 +49,13 @@ for other in ${AFTER:-}; do
   while [ ! -e $node/jobs/$other/rc ]; do sleep 5; done
 done
 if [ "$mode" = bench ] || [ "$mode" = bench-student ] || [ "$mode" = check ]; then
-  # line by line into OUT_DIR/<mode>.log (appended), so a job cut short still leaves what was measured
+  # line by line into JOB_DIR/<mode>.log (appended), so a job cut short still leaves what was measured
   declare -A tools=([bench]=tools/bench_env.py [bench-student]=tools/bench_student.py [check]=tools/check_step_graph.py)
-  timeout ${HARD:-0} python3 -u ${tools[$mode]} --results-dir "$OUT_DIR/results" "$@" 2>&1 \
-    | grep --line-buffered -v Warning | tee -a "$OUT_DIR/$mode.log" | tail -40
+  timeout ${HARD:-0} python3 -u ${tools[$mode]} --results-dir "$dest/results" "$@" 2>&1 \
+    | grep --line-buffered -v Warning | tee -a "$dest/$mode.log" | tail -40
   exit "${PIPESTATUS[0]}"
 fi
-if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-separated), into OUT_DIR/run-NAME.tgz
+if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-separated), into JOB_DIR/run-NAME.tgz
   NAME=$1; CK=$2; RULES=$3; shift 3; RES_DIR=$node/results/$NAME; mkdir -p $RES_DIR
   failed=0
   for rule in ${RULES//,/ }; do
@@ -64,10 +64,10 @@ if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-
     rc=$?; [ $failed = 0 ] && failed=$rc
     echo "[$NAME] eval $rule rc=$rc"; grep -E "Error|success|result" $logs/eval-$NAME-$rule.log | tail -4
   done
-  tar czf "$OUT_DIR/run-$NAME.tgz" -C $node results/$NAME $(cd $node && ls logs/eval-$NAME-*.log)
+  tar czf "$dest/run-$NAME.tgz" -C $node results/$NAME $(cd $node && ls logs/eval-$NAME-*.log)
   exit $failed  # the first failing rule's status (every rule still ran)
 fi
-if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separated) into OUT_DIR/run-NAME.tgz
+if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separated) into JOB_DIR/run-NAME.tgz
   NAME=$1; OBJS=$2; shift 2; RUN=$node/runs/$NAME; RES_DIR=$node/results/$NAME; mkdir -p $RUN $RES_DIR
   experts=$logs/experts-$NAME.yaml; echo "experts:" > $experts
   for o in ${OBJS//,/ }; do ck=$(teacher_of $o); [ -n "$ck" ] && echo "  $o: $ck" >> $experts; done
@@ -107,8 +107,8 @@ echo "[$NAME] train rc=$rc wall=$(( $(date +%s) - start )) s"
 grep -E "Learning iteration|Success/|Episode_Reward/r_(height|fall)|Env/(buffer_overflow|solver_limit)|Mean reward|Total timesteps|Computation" $LOG | tail -${LINES_SHOWN:-24} | sed "s/^/[$NAME] /"
 grep -E "Error|Traceback|^success|^result:|resumed|weights taken" $LOG | tail -12 | sed "s/^/[$NAME] /"
 CK=$(ls -v $RUN/model_*.pt 2>/dev/null | tail -1)
-if [ -n "$CK" ] && [ "${SLIM:-0}" = 1 ]; then slim $CK "$OUT_DIR/$NAME-$(basename $CK .pt)-slim.pt"
-elif [ -n "$CK" ]; then cp $CK "$OUT_DIR/$NAME-$(basename $CK)"; fi
-tar czf "$OUT_DIR/run-$NAME.tgz" -C $node --exclude='*.pt' runs/$NAME results/$NAME $(cd $node && ls logs/train-$NAME-*.log)
-ls -la "$OUT_DIR"
+if [ -n "$CK" ] && [ "${SLIM:-0}" = 1 ]; then slim $CK "$dest/$NAME-$(basename $CK .pt)-slim.pt"
+elif [ -n "$CK" ]; then cp $CK "$dest/$NAME-$(basename $CK)"; fi
+tar czf "$dest/run-$NAME.tgz" -C $node --exclude='*.pt' runs/$NAME results/$NAME $(cd $node && ls logs/train-$NAME-*.log)
+ls -la "$dest"
 exit $rc
