@@ -1,4 +1,4 @@
-"""Shared fixtures: compiled scenes are cached per session (compiling is the slow part). Whatever a test writes
+"""Shared fixtures: compiled scenes are cached for the whole test run (compiling is the slow part). Whatever a test writes
 with default paths goes to a temporary output root (``CROSSDEX_OUT``), never into the checkout's runs/."""
 
 from __future__ import annotations

@@ -281,7 +281,7 @@ def test_make_tables_tool_writes_markdown(tables, tmp_path):
 
 
 def test_results_of_one_run_id_are_one_run_wherever_its_checkpoint_lies(tmp_path):
-    """A run trained on the GPU machine (checkpoint under /root/runs) and evaluated here after the move (another
+    """A run trained on a GPU node (checkpoint under /root/runs) and evaluated here after the move (another
     folder) is one run: its newer result replaces the older instead of being averaged with it as a second seed."""
     def teacher(name: str, run_id: str, ckpt: str, shadow: float, date: str) -> None:
         metrics, config = _teacher("025_mug", {"shadow": shadow}, "x")

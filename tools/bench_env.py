@@ -60,7 +60,7 @@ def sync(env: GraspEnv) -> None:
 
 def variant_tag(overrides: dict) -> str:
     """A file-name tag for scene overrides: ``substeps2-stream_per_modelTrue``, ``contact_solref0.02_1.0`` ('' for
-    none); letters, digits and ``._-`` only, so the device tool brings the file back."""
+    none); letters, digits and ``._-`` only, so the name is safe in any file system and archive."""
     def text(v: object) -> str:
         return "_".join(text(x) for x in v) if isinstance(v, (list, tuple)) else str(v)
 

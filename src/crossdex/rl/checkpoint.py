@@ -1,4 +1,4 @@
-"""Checkpoints: atomic writes, safe loads (``weights_only=True``), and splitting into parts for transfer."""
+"""Checkpoints: atomic writes, safe loads (``weights_only=True``), and splitting into parts (for moving large files between machines)."""
 
 from __future__ import annotations
 
@@ -80,13 +80,13 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | 
 def slim_checkpoint(path: str | os.PathLike, out: str | os.PathLike) -> Path:
     """Write ``path`` without its optimizer state to ``out`` (atomically): the weights, iteration and infos that
     evaluation, distillation and finetuning read, in a third of the size (15 MB for a teacher instead of 45), so a
-    device call's 64 MiB can bring back several. It cannot resume training (the optimizer state is gone)."""
+    few of them move between machines quickly. It cannot resume training (the optimizer state is gone)."""
     ckpt = load_checkpoint(path)
     return atomic_save({k: v for k, v in ckpt.items() if k not in OPTIMIZER_KEYS}, out)
 
 
 def split_file(path: str | os.PathLike, out_dir: str | os.PathLike, part_bytes: int = 15 * 2**20) -> list[Path]:
-    """Cut ``path`` into ``<name>.partNN`` files of at most ``part_bytes`` (the device tool returns <= 16 MB files)."""
+    """Cut ``path`` into ``<name>.partNN`` files of at most ``part_bytes`` (for channels with a per-file size limit)."""
     path, out_dir = Path(path), Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     parts = []

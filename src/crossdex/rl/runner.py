@@ -28,7 +28,7 @@ def training_seconds(time_limit_min: float | None, stop_at: float | None, now: f
 
 
 def add_stop_at_argument(parser: argparse.ArgumentParser) -> None:
-    """``--stop-at UNIX_TIME`` (read by :func:`training_seconds`), for runs on a machine lent until a known time."""
+    """``--stop-at UNIX_TIME`` (read by :func:`training_seconds`), for runs that must end by a known time."""
     parser.add_argument("--stop-at", type=float, default=None, metavar="UNIX_TIME",
                         help="stop training by this wall-clock time (seconds since the epoch) if that comes before "
                              "--time-limit, whatever the env's set-up (kernel compilation) took; evaluation comes "
