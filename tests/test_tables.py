@@ -449,3 +449,20 @@ def test_a_hands_own_set_back_makes_its_own_scripted_row_and_is_named(tmp_path):
     results, skipped = load_results(d)
     t = build_tables(results, skipped)["scripted"]
     assert t.row("006_mustard_bottle", "side, power", "0.13 / 0.05 / 0.35", "0.02, 0.04")["svh"] == "0/2"
+
+
+def test_a_smaller_later_evaluation_of_a_checkpoint_does_not_replace_a_fuller_one(tmp_path):
+    """A run scored with 256 episodes on the GPU, then its checkpoint checked on the CPU with 64: the 256 count; a
+    later checkpoint of the run (more iterations) counts whatever its episodes."""
+    d = tmp_path / "results"
+    d.mkdir()
+    metrics, config = _teacher("025_mug", {"shadow": 0.9, "leap": 0.6}, "g")
+    _write(d, "gpu-run", "teacher_eval", metrics | {"episodes_per_hand": 256}, config)
+    _write(d, "cpu-check", "teacher_eval", metrics | {"episodes_per_hand": 64, "success": {"shadow": 0.7}}, config,
+           date="2026-12-25T10:00:00+00:00", device="cpu")
+    row = build_tables(*load_results(d))["main"].row("state teacher", "crossdex", "025_mug")
+    assert row["shadow"] == "0.900"
+    later = metrics | {"episodes_per_hand": 16, "iterations": metrics["iterations"] + 50, "success": {"shadow": 0.5}}
+    _write(d, "resumed", "teacher_eval", later, config, date="2026-12-26T10:00:00+00:00")
+    row = build_tables(*load_results(d))["main"].row("state teacher", "crossdex", "025_mug")
+    assert row["shadow"] == "0.500" and row["leap"] == "0.600"

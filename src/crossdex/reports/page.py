@@ -33,8 +33,9 @@ def render(tables: dict[str, Table], source: str, count: int) -> str:
             "do not edit by hand. Each row names its protocol: objects · training seeds · envs · PPO iterations · "
             "evaluation episodes per hand · device; the recipe column names the non-paper training aids of the row's "
             "runs, or the cfg/recipes/ file that sets exactly those (\"paper\": none). The headline comes first; runs "
-            "trained on the CPU have tables of their own at the end. A row pools the runs of one setup and recipe (newest value per hand and run, "
-            "then the mean over runs and objects). \"not run\": no result yet. Paper numbers: "
+            "trained on the CPU have tables of their own at the end. A row pools the runs of one setup and recipe "
+            "(per hand and run the value of its latest checkpoint scored with the most episodes, then the mean over "
+            "runs and objects). \"not run\": no result yet. Paper numbers: "
             "`cfg/paper_results.yaml`. Methods and knobs: [docs/finetune.md](finetune.md).", ""]
     return "\n".join(head) + "\n" + "\n".join(t.markdown() for t in tables.values())
 

@@ -178,15 +178,24 @@ def _mean(values: Iterable[float]) -> float:
     return sum(values) / len(values)
 
 
+def _precedence(r: Result) -> tuple[float, int, str]:
+    """Which of a run's results counts for a hand: the one that sorts last. A result that does not record its
+    iterations (older evaluations) scored the run's final checkpoint."""
+    iterations = r.metrics.get("iterations")
+    return (math.inf if iterations is None else int(iterations)), int(r.metrics.get("episodes_per_hand") or 0), r.date
+
+
 def pool_runs(results: Iterable[Result]) -> Pooled:
-    """Per run the newest value of each hand, then the mean over runs."""
+    """Per run the value of each hand from its latest checkpoint (most iterations), scored with the most episodes,
+    the newest of those; then the mean over runs. A later, smaller re-evaluation (a check on the CPU) does not
+    replace a fuller one of the same checkpoint."""
     by_run: dict[str, list[Result]] = defaultdict(list)
     for r in results:
         by_run[r.run].append(r)
     per_run, used = [], {}
     for run in by_run.values():
         latest: dict[str, tuple[float, Result]] = {}
-        for r in sorted(run, key=lambda r: r.date):
+        for r in sorted(run, key=_precedence):
             latest.update({h: (v, r) for h, v in r.success.items()})
         per_run.append({h: v for h, (v, _) in latest.items()})
         used.update({id(r): r for _, r in latest.values()})
