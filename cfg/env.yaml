@@ -1,6 +1,6 @@
 # The cross-embodiment grasp environment (crossdex.envs.GraspEnvCfg). Scene/physics settings: cfg/scene.yaml.
 num_envs: 8192
-hands: [shadow, allegro, svh, ability]   # envs are split over these in equal shares
+hands: train                             # the registry's training hands (split: train in cfg/hands/); envs are split over them in equal shares
 objects: [025_mug]                       # one object (teacher) or several: worlds split per hand (per-world variants)
 device: cpu                              # "cpu" or "cuda:N"; torch and MuJoCo Warp share it
 seed: 0

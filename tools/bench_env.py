@@ -24,6 +24,7 @@ from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.rewards import lifted, reward_terms
 from crossdex.errors import CrossDexError, run_command
+from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
@@ -120,7 +121,7 @@ def step_breakdown(env: GraspEnv, actions: torch.Tensor, repeats: int = 20) -> d
 
 def bench(num_envs: int, objects: list[str], args: argparse.Namespace, scene: dict) -> Path:
     grasp = GRASP_SCENARIO if args.scenario == "grasp" else {}
-    cfg = load_env_cfg(num_envs=num_envs, hands=args.hands.split(","), objects=objects, device=args.device,
+    cfg = load_env_cfg(num_envs=num_envs, hands=resolve_hands(args.hands), objects=objects, device=args.device,
                        allow_standin_retarget=True, student_obs=args.student, **{**grasp, **args.env_overrides})
     env = GraspEnv(cfg, scene=load_scene_cfg(**scene))
     standin = [i for i, r in enumerate(env.retargeters) if type(r).__name__ == "StandInRetarget"]
@@ -205,7 +206,7 @@ def env_counts(text: str) -> list[int]:
 def main(argv: list[str] | None = None) -> list[Path]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", type=env_counts, default=env_counts("8192,16384"), help="env counts, comma-separated")
-    p.add_argument("--hands", default="shadow,allegro,svh,ability")
+    p.add_argument("--hands", default="train")
     p.add_argument("--object", default="box", help="an object, several (comma-separated) or a set (ycb5, all): per-world variants")
     p.add_argument("--student", action="store_true", help="also build the student group (512-point clouds)")
     p.add_argument("--scenario", choices=["random", "grasp"], default="random",

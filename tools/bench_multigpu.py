@@ -26,6 +26,7 @@ from pathlib import Path
 import torch
 
 from crossdex.errors import ConfigError, CrossDexError, run_command
+from crossdex.hands import resolve_hands
 from crossdex.results import write_result
 from crossdex.rl import distributed
 
@@ -34,7 +35,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--gpus", default="1,2,4,8", help="process counts, comma-separated; must include 1")
     p.add_argument("--envs", type=int, default=8192, help="envs per GPU (per process)")
-    p.add_argument("--hands", default="shadow,allegro,svh,ability")
+    p.add_argument("--hands", default="train")
     p.add_argument("--object", default="box")
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu", help="cuda or cpu")
     p.add_argument("--backend", default=None, choices=distributed.BACKENDS, help="default: nccl on CUDA, else gloo")
@@ -84,7 +85,7 @@ def worker(args: argparse.Namespace) -> None:
     torch.manual_seed(seed)
     distributed.init_distributed(device, backend)
     try:
-        env = GraspEnv(load_env_cfg(num_envs=args.envs, hands=args.hands.split(","), objects=[args.object],
+        env = GraspEnv(load_env_cfg(num_envs=args.envs, hands=resolve_hands(args.hands), objects=[args.object],
                                     device=device, seed=seed, allow_standin_retarget=True))
         for i, r in enumerate(env.retargeters):  # the cost of a real retarget network where none is trained
             if type(r).__name__ == "StandInRetarget":
@@ -165,7 +166,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
                    "efficiency": round(sps / g / base, 4), "samples_per_s_per_gpu": round(sps / g, 1),
                    "iter_s": round(r["seconds"] / args.iters, 4), "gpu_mem_gib_rank0": r["gpu_mem_gib_rank0"],
                    "rank_weight_max_diff": r["rank_weight_max_diff"]}
-        config = {"object": args.object, "hands": args.hands.split(","), "envs_per_gpu": args.envs,
+        config = {"object": args.object, "hands": resolve_hands(args.hands), "envs_per_gpu": args.envs,
                   "iters": args.iters, "warmup": args.warmup, "seed": args.seed, "backend": r["backend"],
                   "num_steps_per_env": r["num_steps_per_env"], "num_mini_batches_per_rank": r["num_mini_batches"],
                   "torch": torch.__version__, "nccl_nvls_enable": os.environ.get("NCCL_NVLS_ENABLE", "0"),

@@ -20,6 +20,7 @@ import torch
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import CrossDexError, run_command
+from crossdex.hands import resolve_hands
 from crossdex.objects.catalog import resolve_scene_objects
 from crossdex.results import write_result
 from crossdex.scene.config import load_scene_cfg
@@ -43,7 +44,7 @@ def run(env: GraspEnv, actions: torch.Tensor, untimed: int) -> tuple[list[dict[s
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", type=int, default=1024)
-    p.add_argument("--hands", default="shadow,allegro,svh,ability")
+    p.add_argument("--hands", default="train")
     p.add_argument("--object", default="025_mug")
     p.add_argument("--steps", type=int, default=64, help="steps compared; the second half is also timed")
     p.add_argument("--episode-length", type=int, default=20)
@@ -57,7 +58,7 @@ def main() -> None:
     try:
         objects = resolve_scene_objects(args.object)
         env_keys, scene_keys = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
-        cfg = load_env_cfg(num_envs=args.envs, hands=args.hands.split(","), objects=objects, device=args.device,
+        cfg = load_env_cfg(num_envs=args.envs, hands=resolve_hands(args.hands), objects=objects, device=args.device,
                            episode_length=args.episode_length, allow_standin_retarget=True, **env_keys)
         scenes = [load_scene_cfg(**{**scene_keys, "step_graph": flag}) for flag in (False, True)]
     except CrossDexError as exc:
@@ -84,7 +85,7 @@ def main() -> None:
              for a, b in zip(*results)]
     strict = diffs[warmup:warmup + args.strict_steps]
     ok = failed is None and bool(strict) and max(strict) <= args.tol
-    metrics = {"envs": args.envs, "hands": args.hands.split(","), "object": args.object, "steps": args.steps,
+    metrics = {"envs": args.envs, "hands": resolve_hands(args.hands), "object": args.object, "steps": args.steps,
                "eager_warmup_steps": warmup, "graphs": graphs, "capture_failed": failed,
                "max_diff_per_step": [round(d, 6) for d in diffs],
                "max_diff_strict": max(strict) if strict else None, "tol": args.tol, "passed": ok,

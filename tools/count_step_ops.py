@@ -27,6 +27,7 @@ import crossdex
 from crossdex.config import parse_overrides
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.errors import run_command
+from crossdex.hands import resolve_hands
 from crossdex.results import write_result
 
 # aten ops that make the host wait for the GPU queue: a scalar or a data-dependent shape back on the host, the error
@@ -93,7 +94,7 @@ class OpCounter(TorchDispatchMode):
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--envs", type=int, default=16)
-    p.add_argument("--hands", default="shadow,allegro,svh,ability")
+    p.add_argument("--hands", default="train")
     p.add_argument("--object", default="025_mug")
     p.add_argument("--steps", type=int, default=20, help="counted steps (after 5 uncounted ones)")
     p.add_argument("--episode-length", type=int, default=16, help="short, so that resets are counted too")
@@ -101,7 +102,7 @@ def main() -> None:
     p.add_argument("--results-dir", default=None)
     args = p.parse_args()
     t0 = time.perf_counter()
-    cfg = load_env_cfg(num_envs=args.envs, hands=args.hands.split(","), objects=[args.object], device="cpu",
+    cfg = load_env_cfg(num_envs=args.envs, hands=resolve_hands(args.hands), objects=[args.object], device="cpu",
                        episode_length=args.episode_length, **parse_overrides(args.env, "--env"))
     env = GraspEnv(cfg)
     gen = torch.Generator().manual_seed(0)

@@ -9,6 +9,7 @@ from crossdex.config import check_choice, from_dict, read_yaml
 from crossdex.envs.rewards import RewardCfg
 from crossdex.envs.start_states import check_stages
 from crossdex.errors import ConfigError
+from crossdex.hands import resolve_hands, train_hand_names
 from crossdex.paths import CFG_DIR
 from crossdex.scene.variants import check_scales
 
@@ -29,7 +30,7 @@ def check_success_rule(rule: str) -> None:
 @dataclass(frozen=True)
 class GraspEnvCfg:
     num_envs: int = 8192
-    hands: tuple[str, ...] = ("shadow", "allegro", "svh", "ability")
+    hands: tuple[str, ...] = field(default_factory=lambda: tuple(train_hand_names()))  # the registry's split
     objects: tuple[str, ...] = ("025_mug",)
     device: str = "cpu"
     seed: int = 0
@@ -154,4 +155,6 @@ def load_env_cfg(**overrides: object) -> GraspEnvCfg:
     """``cfg/env.yaml`` with keyword overrides; unknown keys raise :class:`ConfigError`."""
     data = read_yaml(CFG_DIR / "env.yaml")
     data.update(overrides)
+    if isinstance(data.get("hands"), str):  # train, test, all or a comma-separated list (crossdex.hands)
+        data["hands"] = resolve_hands(data["hands"])
     return from_dict(GraspEnvCfg, data, where="cfg/env.yaml")

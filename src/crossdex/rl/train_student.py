@@ -41,7 +41,7 @@ from crossdex.rl.train_teacher import evaluation_hands
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--objects", default="ycb5", help="'all', 'ycb5', a comma-separated list of YCB names (or 'box')")
-    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="training hands")
+    p.add_argument("--hands", default="train", help="training hands")
     p.add_argument("--envs", type=int, default=8192)
     p.add_argument("--iters", type=positive_int, default=1000, help="total DAgger iterations (including resumed ones)")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")

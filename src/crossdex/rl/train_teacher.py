@@ -47,7 +47,7 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--object", required=True, help="YCB object name (or 'box')")
-    p.add_argument("--hands", default="shadow,allegro,svh,ability", help="training hands, comma-separated")
+    p.add_argument("--hands", default="train", help="training hands, comma-separated")
     p.add_argument("--envs", type=int, default=8192)
     p.add_argument("--iters", type=positive_int, default=1000, help="total PPO iterations (including resumed ones)")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
