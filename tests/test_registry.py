@@ -139,7 +139,7 @@ def test_a_bad_hand_yaml_is_one_line_naming_the_value(hands_dir, changes, messag
     _write_hand(hands_dir, "bad", **changes)
     with pytest.raises(ConfigError, match=re.escape(message)) as err:
         load_hand("bad")
-    assert "\n" not in str(err.value) and "cfg/hands/bad.yaml" in str(err.value)
+    assert "\n" not in str(err.value) and f"{hands_dir / 'bad.yaml'}: " in str(err.value)  # the file it read
 
 
 def test_a_malformed_hand_yaml_fails_only_the_commands_that_use_it(hands_dir, capsys):
@@ -150,7 +150,7 @@ def test_a_malformed_hand_yaml_fails_only_the_commands_that_use_it(hands_dir, ca
     assert "broken" in registry.test_hand_names()
     assert "garbled" not in registry.train_hand_names() + registry.test_hand_names()
     assert "warning: hand garbled skipped: config file" in capsys.readouterr().err
-    with pytest.raises(ConfigError, match="cfg/hands/broken.yaml: unknown key 'grip'; valid keys:"):
+    with pytest.raises(ConfigError, match=re.escape(f"{hands_dir / 'broken.yaml'}: unknown key 'grip'; valid keys:")):
         resolve_hands("allegro,broken")
     with pytest.raises(ConfigError, match="garbled.yaml is not valid YAML"):
         load_hand("garbled")

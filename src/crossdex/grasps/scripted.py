@@ -211,7 +211,9 @@ def pinch_offset(env: GraspEnv, group: int) -> np.ndarray:
     m, d = g.mjm, mujoco.MjData(g.mjm)
     d.qpos[g.hand_qadr.cpu().numpy()] = q.detach().cpu().numpy()
     mujoco.mj_forward(m, d)
-    tips = d.site_xpos[g.all_tip_sites[:2].cpu().numpy()]
+    fingers = env.hands[group].fingers  # the thumb first; the index finger, else the next finger the hand has
+    pair = [0, fingers.index("index") if "index" in fingers else 1]
+    tips = d.site_xpos[g.all_tip_sites[pair].cpu().numpy()]
     return d.site_xmat[g.palm_site].reshape(3, 3).T @ (tips.mean(axis=0) - d.site_xpos[g.palm_site])
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from crossdex.config import from_dict, read_yaml
 from crossdex.errors import ConfigError, UnknownNameError
 from crossdex.hands.slots import FINGER_ORDER, check_label_slot
-from crossdex.paths import CFG_DIR, asset_root
+from crossdex.paths import CFG_DIR, asset_root, repo_relative
 
 HANDS_DIR = Path(os.environ["CROSSDEX_HANDS"]).resolve() if os.environ.get("CROSSDEX_HANDS") else CFG_DIR / "hands"
 SPLITS = ("train", "test")
@@ -70,7 +70,7 @@ class HandCfg:
     label_slot: int | None = None
 
     def __post_init__(self) -> None:
-        where = f"cfg/hands/{self.name}.yaml"
+        where = yaml_label(self.name)
         if self.split not in SPLITS:
             raise ConfigError(f"{where}: split {self.split!r} is not one of train, test")
         if len(self.palm_offset) != 3:
@@ -126,6 +126,11 @@ def hand_names() -> list[str]:
     return sorted(p.stem for p in HANDS_DIR.glob("*.yaml"))
 
 
+def yaml_label(name: str) -> str:
+    """How messages name hand ``name``'s YAML: ``cfg/hands/<name>.yaml``, or its path in ``CROSSDEX_HANDS``."""
+    return repo_relative(HANDS_DIR / f"{name}.yaml")
+
+
 def hand_yaml(name: str) -> Path:
     """The YAML file of hand ``name``; unknown names raise an error listing the valid ones."""
     path = HANDS_DIR / f"{name}.yaml"
@@ -146,7 +151,7 @@ def _load_hand(path: Path) -> HandCfg:
     if data.get("name", name) != name:
         raise ConfigError(f"{path}: name {data['name']!r} differs from the file name {name!r}")
     data.setdefault("name", name)
-    return from_dict(HandCfg, data, where=f"cfg/hands/{name}.yaml")
+    return from_dict(HandCfg, data, where=yaml_label(name))
 
 
 def hands_of_split(split: str) -> list[str]:
