@@ -36,7 +36,10 @@ def phase_times(sim: WarpSim, replays: int = 5) -> dict[str, float]:
         raise ConfigError("physics phase times need a CUDA device (timing events); this model is on the CPU")
     with wp.ScopedDevice(sim.wp_device), warp_util.EventTracer() as tracer:
         sim.synchronize()
-        with wp.ScopedCapture(stream=sim._stream) as capture:
+        # the model's stream is Warp's current one while capturing, as in WarpSim's own captures: MuJoCo Warp
+        # allocates scratch arrays inside the step, which CUDA refuses on a stream other than the capturing one
+        # ("operation not permitted when stream is capturing", seen on an H100 on 2026-12-24)
+        with wp.ScopedStream(sim._stream), wp.ScopedCapture(stream=sim._stream) as capture:
             sim._substeps()
         for _ in range(replays):
             wp.capture_launch(capture.graph, stream=sim._stream)
