@@ -15,13 +15,13 @@ import numpy as np
 from crossdex.hands import HandCfg, load_hand
 from crossdex.hands.check import warn_hand
 from crossdex.scene.config import SceneCfg, load_scene_cfg
+from crossdex.scene.geoms import (BIT_HAND, BIT_OBJECT, BIT_TABLE, GROUP_COLLISION, GROUP_VISUAL, OBJECT_BODY,
+                                  set_contact_params)
+from crossdex.scene.objects import add_scene_object
 from crossdex.scene.urdf import urdf_spec
 
 ARM_JOINTS = tuple(f"arm_joint{i}" for i in range(1, 7))
-BIT_HAND, BIT_OBJECT, BIT_TABLE = 1, 2, 4
-GROUP_VISUAL, GROUP_COLLISION = 2, 3
 PALM_SITE = "palm"
-OBJECT_BODY = "object"
 TABLE_GEOM = "table"
 
 
@@ -54,12 +54,6 @@ def _subtree_bodies(body: mujoco.MjsBody) -> list[mujoco.MjsBody]:
 
 def _is_visual(geom: mujoco.MjsGeom) -> bool:
     return geom.contype == 0 and geom.conaffinity == 0
-
-
-def set_contact_params(geom: mujoco.MjsGeom, cfg: SceneCfg) -> None:
-    """Friction, condim and contact softness shared by every colliding geom."""
-    geom.condim, geom.friction = 3, cfg.friction
-    geom.solref, geom.solimp = cfg.contact_solref, cfg.contact_solimp
 
 
 def _fitted_primitive(body: mujoco.MjsBody, hand: HandCfg) -> mujoco.mjtGeom:
@@ -193,8 +187,6 @@ def build_scene_spec(hand: str | HandCfg, obj: str | None = None, cfg: SceneCfg 
     _set_options(spec, cfg)
     object_body = None
     if obj is not None:
-        from crossdex.scene.objects import add_scene_object
-
         add_scene_object(spec, obj, cfg)
         object_body = OBJECT_BODY
     info = SceneInfo(hand=hand.name, arm_joints=ARM_JOINTS, hand_joints=hand.joints, actuators=actuators,

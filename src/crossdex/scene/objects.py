@@ -4,16 +4,9 @@ from __future__ import annotations
 
 import mujoco
 
-from crossdex.scene.builder import (
-    BIT_HAND,
-    BIT_OBJECT,
-    BIT_TABLE,
-    GROUP_COLLISION,
-    GROUP_VISUAL,
-    OBJECT_BODY,
-    set_contact_params,
-)
 from crossdex.scene.config import SceneCfg
+from crossdex.scene.geoms import (BIT_HAND, BIT_OBJECT, BIT_TABLE, GROUP_COLLISION, GROUP_VISUAL, OBJECT_BODY,
+                                  set_contact_params)
 
 BOX_HALF_SIZE = 0.03  # "box": a 6 cm cube of 0.1 kg, for tests and benchmarks
 BOX_MASS = 0.1

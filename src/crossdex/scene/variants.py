@@ -27,7 +27,8 @@ from crossdex.errors import ConfigError
 from crossdex.hands import HandCfg
 from crossdex.objects.catalog import resolve_objects
 from crossdex.objects.mjcf import object_mesh_assets, set_object_inertia
-from crossdex.scene.builder import OBJECT_BODY, SceneInfo, build_scene_spec
+from crossdex.scene.builder import SceneInfo, build_scene_spec
+from crossdex.scene.geoms import OBJECT_BODY
 from crossdex.scene.config import SceneCfg
 
 # Model fields that differ between variants (mujoco_warp docs, "Per-world meshes"), plus the free joint's
