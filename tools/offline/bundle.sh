@@ -6,7 +6,7 @@
 # Each is one xz-compressed tar cut into parts of PART_SIZE: $BUNDLE_DIR/site.000, ..., data.000, ..., with their
 # checksums and the tree's commit in $BUNDLE_DIR/index/ (tools/offline/unpack.sh puts them together on the node).
 # Steps whose output exists are skipped, so a second run only packs again.
-# usage: [OBJS=ycb5] [START_OBJS=...] [OBJECTIVES=dexpilot] [KS="1 3 18"] [CAPTURE_<obj>="..."] [WHEELS=.devwheels]
+# usage: [OBJS=ycb5] [START_OBJS=...] [OBJECTIVES=dexpilot] [KS="1 3 18"] [CAPTURE_<obj>="..."] [WHEELS=wheels]
 #          [BUNDLE_DIR=.bundle] [PART_SIZE=30M] bash tools/offline/bundle.sh          (make bundle)
 #        bash tools/offline/bundle.sh commit     (make bundle-commit: only the commit record, index/commit)
 #   OBJS        object names or a set (crossdex.objects.catalog); START_OBJS default: the same objects
@@ -18,8 +18,10 @@ set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 source tools/offline/lib.sh
 bundle=${BUNDLE_DIR:-.bundle} part_size=${PART_SIZE:-30M}
-case $bundle in /*) ;; *) ex=${bundle#./}; ex=/${ex%/}/  # the bundle stays out of git
-  grep -qxF "$ex" .git/info/exclude 2>/dev/null || echo "$ex" >> .git/info/exclude;; esac
+for dir in "$bundle" "${WHEELS:-wheels}"; do  # the bundle and the wheels stay out of git
+  case $dir in /*) ;; *) ex=${dir#./}; ex=/${ex%/}/
+    grep -qxF "$ex" .git/info/exclude 2>/dev/null || echo "$ex" >> .git/info/exclude;; esac
+done
 if [ "${1:-}" = commit ]; then record_tree; echo "$bundle/index/commit: $(cat "$bundle/index/commit")"; exit 0; fi
 py=.venv/bin/python
 make setup
@@ -76,7 +78,7 @@ pack_stream data $d "$bundle" "$part_size"
 echo "data: $(du -sh $d | cut -f1) in $(wc -l < "$bundle/index/data.sha256") parts" \
   "($(find $d/cache/retarget -name 'net-*.pt' | wc -l) retarget nets beside models/)"
 
-wheels=${WHEELS:-.devwheels}
+wheels=${WHEELS:-wheels}
 if ! ls "$wheels"/*.whl > /dev/null 2>&1 && ! ls "$wheels"/p*/part.* > /dev/null 2>&1; then
   echo "no wheels in $wheels: download them for the node's Python (docs/offline.md) and set WHEELS=folder" >&2; exit 1
 fi
