@@ -8,6 +8,7 @@ import functools
 import importlib.util
 import os
 import shutil
+import subprocess
 import tempfile
 from pathlib import Path
 from types import ModuleType
@@ -24,7 +25,19 @@ from crossdex.hands import hand_names
 from crossdex.scene.builder import SceneInfo, build_scene_spec
 
 ALL_HANDS = hand_names()
-TOOLS = Path(__file__).resolve().parents[1] / "tools"
+REPO = Path(__file__).resolve().parents[1]
+TOOLS = REPO / "tools"
+
+
+# Where a command with default paths could write into the checkout: the published results and images, the tables,
+# the shipped models and the default output root.
+PUBLISHED_PATHS = ("docs/results", "docs/img", "docs/results.md", "models", "runs")
+
+
+def checkout_status() -> str:
+    """What git sees in the published paths, ignored files included (a new file in runs/ shows here too)."""
+    return subprocess.run(["git", "status", "--porcelain", "--ignored", "--untracked-files=all", "--",
+                           *PUBLISHED_PATHS], cwd=REPO, capture_output=True, text=True, check=True).stdout
 
 
 def load_tool(name: str) -> ModuleType:

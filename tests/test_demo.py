@@ -9,20 +9,10 @@ import os
 import subprocess
 import sys
 
+from conftest import checkout_status
 from PIL import Image
 
 from crossdex.paths import REPO_ROOT
-
-
-# Where a command with default paths could write into the checkout: the published results and images, the tables,
-# the shipped models and the default output root.
-PUBLISHED_PATHS = ("docs/results", "docs/img", "docs/results.md", "models", "runs")
-
-
-def checkout_status() -> str:
-    """What git sees in the published paths, ignored files included (a new file in runs/ shows here too)."""
-    return subprocess.run(["git", "status", "--porcelain", "--ignored", "--untracked-files=all", "--",
-                           *PUBLISHED_PATHS], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
 
 
 def test_demo_lifts_the_mug_and_writes_result_and_strip_locally(tmp_path):

@@ -7,8 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import load_tool
-from test_demo import checkout_status
+from conftest import checkout_status, load_tool
 
 from crossdex.errors import CrossDexError
 from crossdex.paths import output_dir

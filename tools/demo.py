@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
@@ -135,10 +134,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{args.object}: {len(pieces.paths)} convex pieces ({'cached' if pieces.cached else f'{pieces.seconds:.0f} s'})")
     print(f"{args.hand} on the arm, driven by {policy or 'the scripted grasp'} (MuJoCo Warp compiles its kernels on "
           "first use: a minute or two)")
-    run: Callable[[], tuple[GraspEnv, Watch, dict]] = (
-        (lambda: scripted_demo(args.hand, args.object, args.frames)) if policy is None
-        else (lambda: policy_demo(args.hand, args.object, policy, args.steps, args.frames)))
-    env, watch, metrics = run()
+    if policy is None:
+        env, watch, metrics = scripted_demo(args.hand, args.object, args.frames)
+    else:
+        env, watch, metrics = policy_demo(args.hand, args.object, policy, args.steps, args.frames)
     try:
         image = save_png(watch.strip(), args.image)
     except Exception as exc:  # no OpenGL here: the rollout and its result still stand
