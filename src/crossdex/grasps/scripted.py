@@ -137,7 +137,8 @@ def add_grasp_cli_args(p: argparse.ArgumentParser, copies: int) -> None:
     """The options of the tools that run this script (``tools/scripted_grasp.py``, ``tools/capture_start_states.py``):
     object, hands, set-backs, envs per set-back (default ``copies``), device, scene overrides, stand-in nets."""
     p.add_argument("--object", default="025_mug")
-    p.add_argument("--hands", default="train", help="comma-separated, or 'all'")
+    p.add_argument("--hands", default="train",
+                   help="'train' (the registry's training hands), 'test', 'all' or comma-separated names")
     p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
                    help="palm behind the centre along the finger axis (m), comma-separated")
     p.add_argument("--copies", type=int, default=copies, help="envs per set-back and hand, each with its own noise")

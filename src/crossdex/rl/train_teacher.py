@@ -47,7 +47,8 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--object", required=True, help="YCB object name (or 'box')")
-    p.add_argument("--hands", default="train", help="training hands, comma-separated")
+    p.add_argument("--hands", default="train",
+                   help="training hands: 'train' (the registry's), 'test', 'all' or comma-separated names")
     p.add_argument("--envs", type=int, default=8192)
     p.add_argument("--iters", type=positive_int, default=1000, help="total PPO iterations (including resumed ones)")
     p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
@@ -200,7 +201,7 @@ RESUME_REMEDY = "pass the same --env/--scene settings, --resume-with-new-setting
 def check_resumed_settings(ckpt: Path, infos: dict, current: dict, allow_change: bool = False,
                            remedy: str = RESUME_REMEDY) -> None:
     """Refuse to resume a run whose env or scene settings (``--env``/``--scene``, cfg/*.yaml; ``current``: this run's
-    ``env_infos``) differ from those the checkpoint was trained with, unless ``allow_change`` (then say so);
+    ``settings_infos``) differ from those the checkpoint was trained with, unless ``allow_change`` (then say so);
     checkpoints from before these were saved are resumed unchecked. ``remedy``: what the error tells the user to do."""
     saved = infos.get("env") or {}
     if "env_cfg" not in saved:
