@@ -305,7 +305,7 @@ def test_reset_hand_noise_draws_within_a_fraction_of_the_limits():
     limits), spread over that band, coupled joints follow their drivers, and the hand targets are the start pose."""
     env = make_env(reset_hand_noise=0.2)
     for i, g in enumerate(env.groups):
-        q, rest = g.qpos[:, g.hand_qadr], env._rest_hand_q[i]
+        q, rest = g.qpos[:, g.hand_qadr], env.resets.rest_hand_q[i]
         index = {name: j for j, name in enumerate(g.info.hand_joints)}
         free = [j for j, name in enumerate(g.info.hand_joints) if name not in {c.joint for c in g.hand.coupled_joints}]
         lo, hi = (rest + 0.2 * (g.hand_lo - rest))[free], (rest + 0.2 * (g.hand_hi - rest))[free]
@@ -315,12 +315,12 @@ def test_reset_hand_noise_draws_within_a_fraction_of_the_limits():
             follow = (c.multiplier * q[:, index[c.driver]] + c.offset).clamp(g.hand_lo[index[c.joint]],
                                                                              g.hand_hi[index[c.joint]])
             assert torch.allclose(q[:, index[c.joint]], follow, atol=1e-6)
-    spread = torch.cat([(g.qpos[:, g.hand_qadr] - env._rest_hand_q[i]).abs().max(0).values
+    spread = torch.cat([(g.qpos[:, g.hand_qadr] - env.resets.rest_hand_q[i]).abs().max(0).values
                         for i, g in enumerate(env.groups)])
     assert spread.max() > 0.05
     quiet = make_env()
     for i, g in enumerate(quiet.groups):
-        assert torch.allclose(g.qpos[:, g.hand_qadr], quiet._rest_hand_q[i].expand(g.num_envs, -1))
+        assert torch.allclose(g.qpos[:, g.hand_qadr], quiet.resets.rest_hand_q[i].expand(g.num_envs, -1))
 
 
 def test_start_distribution_switches_resets_and_restores():
@@ -336,11 +336,11 @@ def test_start_distribution_switches_resets_and_restores():
         for g in env.groups:
             q = g.qpos[:, g.arm_qadr]
             assert (q >= 0.2 * g.arm_lo - 1e-6).all() and (q <= 0.2 * g.arm_hi + 1e-6).all()
-        assert any((g.qpos[:, g.hand_qadr] != env._rest_hand_q[i]).any() for i, g in enumerate(env.groups))
+        assert any((g.qpos[:, g.hand_qadr] != env.resets.rest_hand_q[i]).any() for i, g in enumerate(env.groups))
     env.reset(every)
     for i, g in enumerate(env.groups):
         assert ((g.qpos[:, g.arm_qadr] - torch.tensor(rest)).abs() <= 0.2 + 1e-6).all()
-        assert torch.allclose(g.qpos[:, g.hand_qadr], env._rest_hand_q[i].expand(g.num_envs, -1))
+        assert torch.allclose(g.qpos[:, g.hand_qadr], env.resets.rest_hand_q[i].expand(g.num_envs, -1))
     with pytest.raises(ConfigError, match="not start keys"):
         with env.start_distribution({"seed": 3}):
             pass
@@ -446,14 +446,14 @@ def test_palm_jacobian_is_mujocos_site_jacobian_in_the_base_frame():
 
     env = make_env(arm_action="cartesian", mount_noise_std=0.0)  # the CPU model below has the nominal mount
     for g in env.groups:
-        J = env._palm_jacobian(g)
+        J = env.action_map.palm_jacobian(g)
         m, d = g.mjm, mujoco.MjData(g.mjm)
         d.qpos[:] = g.qpos[0].numpy()
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, jacr, g.palm_site)
-        to_base = lambda cols: quat_apply(env._base_quat_inv.expand(6, 4),  # noqa: E731
+        to_base = lambda cols: quat_apply(env.frame.quat_inv.expand(6, 4),  # noqa: E731
                                           torch.tensor(cols[:, g.arm_dadr.numpy()].T, dtype=torch.float32)).T
         torch.testing.assert_close(J[0], torch.cat([to_base(jacp), to_base(jacr)]), atol=1e-5, rtol=0)
     twist = torch.tensor([[0.0, 0.3, 0.0, 0.0, 0.0, 0.0]])
@@ -471,7 +471,7 @@ def test_cartesian_arm_actions_hold_at_zero_and_move_the_palm_along_the_twist():
     a = torch.zeros(env.num_envs, env.num_actions)
     for _ in range(20):  # let the arm settle on its targets
         env.step(a)
-    up = quat_apply(env._base_quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # world up in the base frame
+    up = quat_apply(env.frame.quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # world up in the base frame
     palm = lambda: env.state()["palm"].clone()  # noqa: E731
     start = palm()
     a[:, :3] = 0.5 * up
@@ -486,8 +486,8 @@ def test_cartesian_arm_actions_hold_at_zero_and_move_the_palm_along_the_twist():
     # arm_actions_for gives the twist of the joint step towards wanted targets, per unit of action
     want = torch.cat([unscale_from_limits(t + 0.001, g.arm_lo, g.arm_hi) for t, g in zip(arm(), env.groups)])
     got = env.arm_actions_for(want)
-    J = torch.cat([env._palm_jacobian(g) for g in env.groups])
-    expected = (J @ torch.full((env.num_envs, 6, 1), 0.001)).squeeze(-1) / env._twist_scale
+    J = torch.cat([env.action_map.palm_jacobian(g) for g in env.groups])
+    expected = (J @ torch.full((env.num_envs, 6, 1), 0.001)).squeeze(-1) / env.action_map.twist_scale
     torch.testing.assert_close(got, expected.clamp(-1, 1), atol=1e-4, rtol=1e-3)
 
 

@@ -189,7 +189,7 @@ def test_an_upward_cartesian_twist_lifts_the_box_from_the_captured_grasps(captur
     env = box_env(8, start_state_fraction=1.0, start_state_stages=["grasp"], arm_action="cartesian")
     start = env.state()["height"].clone()
     a = env.actions.clone()  # the grasps' own hand actions; arm 0 (hold)
-    a[:, :3] = 0.5 * quat_apply(env._base_quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # 5 mm up per step
+    a[:, :3] = 0.5 * quat_apply(env.frame.quat_inv, torch.tensor([0.0, 0.0, 1.0]))  # 5 mm up per step
     for _ in range(40):
         _, _, done, _ = env.step(a)
         assert not done.any()

@@ -98,18 +98,18 @@ def step_breakdown(env: GraspEnv, actions: torch.Tensor, repeats: int = 20) -> d
     dev = env.device
     every = torch.ones(env.num_envs, dtype=torch.bool, device=dev)
 
-    def terms() -> None:  # what _step_on_device computes between the physics and the resets
+    def terms() -> None:  # what the step computes between the physics and the resets
         s = env.state()
         xy = (s["object_pos"][:, :2] - env.object_xy0).norm(dim=-1)
         lifted(s["height"], s["tip_dist"], s["palm_dist"], xy, env.cfg.reward)
         reward_terms(s["tip_dist"], s["palm_dist"], s["height"], xy, env.lift_count >= env.success_steps,
                      env.cfg.reward)
 
-    out: dict[str, object] = {"actions": timed(lambda: env._apply_actions(actions), repeats, dev),
+    out: dict[str, object] = {"actions": timed(lambda: env.action_map.apply(actions, None), repeats, dev),
                               "physics": timed(env.step_physics, repeats, dev),
                               "state_reward": timed(terms, repeats, dev),
-                              "observations": timed(env._observations, repeats, dev),
-                              "reset_all": timed(lambda: env._reset_where(every), repeats, dev)}
+                              "observations": timed(env.get_observations_after_reset, repeats, dev),
+                              "reset_all": timed(lambda: env.reset_where(every), repeats, dev)}
     if dev.type == "cuda":
         phases: dict[str, float] = {}
         for g in env.groups:

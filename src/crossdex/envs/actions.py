@@ -10,15 +10,22 @@ entries.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable
-from typing import Callable
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Callable
 
 import torch
 
+from crossdex.envs.arm_control import joint_step, palm_jacobian, twist_scales
+from crossdex.envs.hand_group import NUM_ARM
 from crossdex.errors import CrossDexError
 from crossdex.hands import HandCfg, load_hand
+from crossdex.hands.slots import MAX_HAND_DOF
 from crossdex.human import Eigengrasp, load_grab_eigengrasp
 from crossdex.scene.urdf import mesh_files
+
+if TYPE_CHECKING:
+    from crossdex.envs.config import GraspEnvCfg
+    from crossdex.envs.hand_group import HandGroup
 
 log = logging.getLogger(__name__)
 
@@ -106,3 +113,98 @@ class EigengraspActions:
     def pose(self, a_hand: torch.Tensor) -> torch.Tensor:
         """(B, k) actions in [-1, 1] -> (B, 45) human finger poses."""
         return self.basis.reconstruct(self.basis.scale_action(a_hand))
+
+
+class ActionMap:
+    """Normalised policy actions -> every hand group's joint targets, smoothed and written to its ``ctrl``.
+
+    Arm: ``arm_action: absolute`` scales the 6 arm actions to the joint limits; ``delta`` moves the targets by
+    ``arm_delta_scale * a``; ``cartesian`` by the joint step of a palm twist (:mod:`crossdex.envs.arm_control`);
+    the last two are not smoothed. Hand: eigengrasps through the hand's retarget network, or raw joint targets.
+    Targets are smoothed with the moving average ``action_moving_average`` and clamped to the joint limits.
+    ``targets[i]`` (group ``i``'s ctrl order: arm, then driven hand joints) and ``frozen_targets[i]`` (those of its
+    envs in a forced-lift hold) are updated in place.
+    """
+
+    def __init__(self, cfg: GraspEnvCfg, groups: Sequence[HandGroup], slices: Sequence[slice],
+                 base_quat_inv: torch.Tensor, device: torch.device):
+        self.cfg, self.groups, self.slices, self.base_quat_inv = cfg, list(groups), list(slices), base_quat_inv
+        self.eigen: EigengraspActions | None = None
+        self.retargeters: list[RetargetFn] = []
+        if cfg.action_mode == "eigengrasp":
+            self.eigen = EigengraspActions(cfg.num_eigengrasps, device)
+            self.num_actions = NUM_ARM + cfg.num_eigengrasps
+            self.retargeters = [load_retargeter(g.hand, cfg.num_eigengrasps, cfg.retarget_objective, g.hand_lo,
+                                                g.hand_hi, device, cfg.allow_standin_retarget) for g in self.groups]
+        else:
+            self.num_actions = NUM_ARM + MAX_HAND_DOF
+        self.twist_scale = twist_scales(cfg.arm_linear_scale, cfg.arm_angular_scale, device)
+        self.targets = [torch.zeros(g.num_envs, g.ctrl.shape[1], device=device) for g in self.groups]
+        self.frozen_targets = [torch.zeros_like(t) for t in self.targets]
+
+    def hand_joint_targets(self, i: int, a_hand: torch.Tensor) -> torch.Tensor:
+        """Every hand joint's position (``info.hand_joints`` order, coupled ones included) that group ``i``'s
+        normalised hand actions ``a_hand`` ask for, within the joint limits."""
+        g = self.groups[i]
+        if self.eigen is not None:
+            q = self.retargeters[i](self.eigen.pose(a_hand))
+        else:
+            q = scale_to_limits(a_hand[:, : g.num_dof], g.hand_lo, g.hand_hi)
+        return torch.minimum(torch.maximum(q, g.hand_lo), g.hand_hi)
+
+    def hand_targets(self, i: int, a_hand: torch.Tensor) -> torch.Tensor:
+        """Joint targets of group ``i``'s actuated joints (``driven_idx`` order) for ``a_hand``, before smoothing."""
+        return self.hand_joint_targets(i, a_hand)[:, self.groups[i].driven_idx]
+
+    def palm_jacobian(self, g: HandGroup) -> torch.Tensor:
+        """(n, 6, 6) Jacobian of the palm twist (linear; angular, arm base frame) over ``g``'s arm joints, now."""
+        return palm_jacobian(g.xanchor[:, g.arm_jid], g.xaxis[:, g.arm_jid], g.site_xpos[:, g.palm_site],
+                             self.base_quat_inv)
+
+    def arm_step(self, g: HandGroup, a_arm: torch.Tensor) -> torch.Tensor:
+        """The arm targets' step (rad) of ``g`` for arm actions ``a_arm`` (``delta`` or ``cartesian``)."""
+        if self.cfg.arm_action == "delta":
+            return self.cfg.arm_delta_scale * a_arm
+        return joint_step(self.palm_jacobian(g), a_arm * self.twist_scale, self.cfg.arm_ik_damping,
+                          self.cfg.arm_delta_scale)
+
+    def apply(self, actions: torch.Tensor, holding: torch.Tensor | None) -> None:
+        """Move every group's targets for ``actions`` (num_envs, num_actions) and write them to ``ctrl``; envs where
+        ``holding`` (a forced-lift hold; None: no hold rule) keep their frozen targets."""
+        alpha = self.cfg.action_moving_average
+        for i, (g, sl) in enumerate(zip(self.groups, self.slices)):
+            a, prev = actions[sl], self.targets[i]
+            if self.cfg.arm_action != "absolute":  # unsmoothed: the step is the action
+                arm = prev[:, :NUM_ARM] + self.arm_step(g, a[:, :NUM_ARM])
+                arm = torch.minimum(torch.maximum(arm, g.arm_lo), g.arm_hi)
+            else:
+                arm = alpha * scale_to_limits(a[:, :NUM_ARM], g.arm_lo, g.arm_hi) + (1.0 - alpha) * prev[:, :NUM_ARM]
+            hand = alpha * self.hand_targets(i, a[:, NUM_ARM:]) + (1.0 - alpha) * prev[:, NUM_ARM:]
+            targets = torch.cat([arm, hand], dim=-1)
+            if holding is not None:
+                targets = torch.where(holding[sl, None], self.frozen_targets[i], targets)
+            prev.copy_(targets)
+            g.ctrl.copy_(prev)
+
+    def freeze_where(self, start: torch.Tensor) -> None:
+        """Where ``start`` (a forced-lift hold begins): freeze the arm where it is and the hand where it is driven
+        (the official test)."""
+        for i, (g, sl) in enumerate(zip(self.groups, self.slices)):
+            frozen = torch.cat([g.qpos[:, g.arm_qadr], self.targets[i][:, NUM_ARM:]], dim=-1)
+            self.frozen_targets[i].copy_(torch.where(start[sl, None], frozen, self.frozen_targets[i]))
+
+    def arm_actions_for(self, arm_targets: torch.Tensor) -> torch.Tensor:
+        """The normalised arm actions (num_envs, 6) that drive every env's arm targets towards ``arm_targets``
+        (normalised to the joint limits, as absolute arm actions are): those targets themselves with
+        ``arm_action: absolute``; with ``delta`` the joint step towards them and with ``cartesian`` the palm twist
+        of that step (to first order), clipped to [-1, 1] (scripted controllers)."""
+        if self.cfg.arm_action == "absolute":
+            return arm_targets
+        steps = []
+        for i, (g, sl) in enumerate(zip(self.groups, self.slices)):
+            dq = scale_to_limits(arm_targets[sl], g.arm_lo, g.arm_hi) - self.targets[i][:, :NUM_ARM]
+            if self.cfg.arm_action == "delta":
+                steps.append(dq / self.cfg.arm_delta_scale)
+            else:
+                steps.append((self.palm_jacobian(g) @ dq[..., None]).squeeze(-1) / self.twist_scale)
+        return torch.cat(steps).clamp(-1.0, 1.0)

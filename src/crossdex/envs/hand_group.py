@@ -15,6 +15,7 @@ from crossdex.scene.config import SceneCfg
 from crossdex.scene.variants import VARIANT_FIELDS, VariantScene, allocate_worlds, build_variant_scene
 from crossdex.sim import WarpSim
 
+NUM_ARM = 6  # the arm's joints, the first actions of every hand
 NUM_OBS_TIPS = len(OBS_FINGERS)  # thumb, index, middle, ring slots, filled for 3 to 5 fingers (crossdex.hands.slots)
 MASS_FIELDS = ("body_mass", "body_inertia", "body_subtreemass")  # batched per world (mass randomization)
 

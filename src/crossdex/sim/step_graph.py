@@ -1,9 +1,9 @@
 """The whole env step as one CUDA graph: torch ops and MuJoCo Warp kernels captured together and replayed.
 
-With every reset drawn for every world and no host syncs in the step (``GraspEnv._reset_where``), a step is a fixed
-sequence of some 600-800 kernel launches. Launched one by one from Python they cost more than the physics at 8192
-envs (about 9 ms of each 14 ms step with two substeps on an H200, docs/environment.md); replayed from a graph they
-cost one launch.
+With every reset drawn for every world (:class:`crossdex.envs.resets.Resets`) and no host syncs in the step, a step
+is a fixed sequence of some 600-800 kernel launches. Launched one by one from Python they cost more than the physics
+at 8192 envs (about 9 ms of each 14 ms step with two substeps on an H200, docs/environment.md); replayed from a graph
+they cost one launch.
 Torch captures the step on the env's stream; each model's Warp kernels run inline under an *external* Warp capture
 (a graph cannot launch the models' own graphs while it is being captured, and Warp needs to know about the capture
 for its conditional solver loop and temporary allocations). One graph per ``key``: the Python-level choices a step
