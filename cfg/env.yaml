@@ -51,7 +51,7 @@ friction_range: null                     # e.g. [0.7, 1.3]: per-world scaling of
 mass_range: null                         # e.g. [0.5, 2.0]: per-world scaling of object mass and inertia
 object_scales: null                      # e.g. [0.9, 1.0, 1.1]: worlds split over these object sizes (variants)
 max_joint_velocity: 100.0                # |qvel| above this marks a world as exploded (it is reset)
-start_state_fraction: 0.0                # share of resets from a captured grasp (tools/capture_start_states.py;
+start_state_fraction: 0.0                # share of resets from a captured grasp (crossdex start-states;
                                          # a curriculum/diagnostic, not in the paper; docs/training.md)
 start_state_stages: null                 # which captured stages those resets use, e.g. [pregrasp, grasp] (null: all
                                          # in the bank; reach, approach, pregrasp, grasp: crossdex.envs.start_states)

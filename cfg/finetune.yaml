@@ -1,4 +1,4 @@
-# Finetuning a pretrained cross-embodiment policy on one (unseen) hand (crossdex.rl.finetune, docs/finetune.md).
+# Finetuning a pretrained cross-embodiment policy on one (unseen) hand (crossdex finetune, docs/finetune.md).
 # PPO settings are cfg/ppo.yaml's; the algorithm is crossdex.rl.kl_ppo:KLRegularizedPPO.
 #
 # kl_coef: beta in  loss = PPO loss + beta * KL(pi || pi0),  pi0 = the frozen pretrained actor.

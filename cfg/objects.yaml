@@ -1,5 +1,5 @@
 # YCB object pipeline (crossdex.objects.ObjectsCfg); see docs/objects.md.
-objects: all                 # default set for tools/build_objects.py: all | ycb5 | comma-separated names
+objects: all                 # default set for crossdex objects: all | ycb5 | comma-separated names
 
 decompose:
   method: coacd              # coacd | hull (a single convex hull: fast, for tests)

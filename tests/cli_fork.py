@@ -1,10 +1,11 @@
-"""Run many command lines as ``python -m MODULE ...`` or ``python tools/X.py ...`` would, each in its own forked
+"""Run many command lines as ``python -m MODULE ...`` (``-m crossdex.cli SUB ...``: ``crossdex SUB ...``) or
+``python tools/X.py ...`` would, each in its own forked
 process of one interpreter that imported the commands' modules once (a command's imports take seconds; a bad
 input fails in well under one).
 
     python tests/cli_fork.py JOBS.json RESULTS.json
 
-``JOBS.json``: a list of ``{"argv": ["-m", "crossdex.rl.eval_cli", "--ckpt", ...] or ["tools/x.py", ...],
+``JOBS.json``: a list of ``{"argv": ["-m", "crossdex.cli", "eval", "--ckpt", ...] or ["tools/x.py", ...],
 "env": {VAR: value}}``. Each child sets its environment variables, runs the command as ``__main__`` with stdin
 from /dev/null and its own stdout and stderr, and exits as the interpreter would: ``SystemExit`` with its code
 (a message is printed and gives 1), any other exception with a traceback and 1. ``RESULTS.json``: per job
@@ -30,7 +31,9 @@ TIMEOUT_S = 60.0
 
 def preload(argv: list[str]) -> None:
     """Import what the command imports (a tool's module-level code is its imports and definitions)."""
-    if argv[0] == "-m":
+    if argv[:2] == ["-m", "crossdex.cli"]:
+        importlib.import_module("crossdex.cli").command_module(argv[2])  # the subcommand's module and its library
+    elif argv[0] == "-m":
         importlib.import_module(argv[1])
     else:
         sys.path.insert(0, str((REPO_ROOT / argv[0]).parent))
@@ -105,7 +108,7 @@ def main(jobs_path: str, results_path: str) -> None:
     jobs = json.loads(Path(jobs_path).read_text())
     seen = set()
     for job in jobs:  # import once, before any child exists
-        key = tuple(job["argv"][:2]) if job["argv"][0] == "-m" else (job["argv"][0],)
+        key = tuple(job["argv"][:3]) if job["argv"][0] == "-m" else (job["argv"][0],)
         if key not in seen:
             seen.add(key)
             preload(job["argv"])

@@ -3,6 +3,7 @@ with default paths goes to a temporary output root (``CROSSDEX_OUT``), never int
 
 from __future__ import annotations
 
+import argparse
 import atexit
 import functools
 import importlib.util
@@ -10,8 +11,10 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 TEST_OUTPUT_ROOT = tempfile.mkdtemp(prefix="crossdex-test-out-")
 os.environ["CROSSDEX_OUT"] = TEST_OUTPUT_ROOT
@@ -38,6 +41,20 @@ def checkout_status() -> str:
     """What git sees in the published paths, ignored files included (a new file in runs/ shows here too)."""
     return subprocess.run(["git", "status", "--porcelain", "--ignored", "--untracked-files=all", "--",
                            *PUBLISHED_PATHS], cwd=REPO, capture_output=True, text=True, check=True).stdout
+
+
+def command(name: str) -> Callable[[list[str]], Any]:
+    """``crossdex <name> ARGS`` in this process, as a function of ARGS that returns what the subcommand returns."""
+    from crossdex.cli import main
+
+    return lambda argv: main([name, *argv])
+
+
+def parsed(name: str, argv: list[str]) -> argparse.Namespace:
+    """``crossdex <name> ARGV``'s options as argparse reads them (bad usage exits with status 2)."""
+    from crossdex.cli import parse
+
+    return parse([name, *argv])[0]
 
 
 def load_tool(name: str) -> ModuleType:

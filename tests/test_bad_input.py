@@ -1,7 +1,7 @@
 """Bad input ends every command with one clear line and a non-zero exit status, never a traceback; and a teacher
 killed with SIGKILL at random points resumes each time from its newest checkpoint.
 
-Each row of the table runs one command line as ``python -m MODULE`` or ``python tools/X.py`` would, in its own
+Each row of the table runs one command line as ``crossdex SUB`` or ``python tools/X.py`` would, in its own
 process (``tests/cli_fork.py``: forked from one interpreter that imported the commands once, since importing
 them takes seconds and a bad input fails in well under one), with ``CROSSDEX_OUT`` in a temporary folder.
 """
@@ -29,12 +29,13 @@ from crossdex.rl.env_settings import settings_infos
 from crossdex.scene.config import load_scene_cfg
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-TEACHER = ["-m", "crossdex.rl.train_teacher", "--object", "box", "--hands", "allegro", "--envs", "4", "--iters", "1",
+CLI = ["-m", "crossdex.cli"]
+TEACHER = [*CLI, "teacher", "--object", "box", "--hands", "allegro", "--envs", "4", "--iters", "1",
            "--device", "cpu", "--no-record"]
-EVAL = ["-m", "crossdex.rl.eval_cli", "--device", "cpu", "--envs-per-hand", "1", "--episodes", "1"]
-STUDENT = ["-m", "crossdex.rl.train_student", "--device", "cpu", "--envs", "4", "--iters", "1"]
-FINETUNE = ["-m", "crossdex.rl.finetune", "--device", "cpu", "--envs", "4", "--iters", "1"]
-RETARGET = ["-m", "crossdex.retarget.cli", "--samples", "10", "--epochs", "1", "--no-result"]
+EVAL = [*CLI, "eval", "--device", "cpu", "--envs-per-hand", "1", "--episodes", "1"]
+STUDENT = [*CLI, "distill", "--device", "cpu", "--envs", "4", "--iters", "1"]
+FINETUNE = [*CLI, "finetune", "--device", "cpu", "--envs", "4", "--iters", "1"]
+RETARGET = [*CLI, "retarget", "--samples", "10", "--epochs", "1", "--no-result"]
 VALID_HANDS = r"valid: ability, allegro, .*svh"
 
 # (id, argv, environment, exit status, pattern of stderr's last line); "{fx}" is the folder of the fixture files.
@@ -128,18 +129,18 @@ ROWS = [
      r"^error: eigengrasp k=7 out of range; valid: 1, 3, 9, 18, 36, 45$"),
     ("retarget-zero-epochs", [*RETARGET, "--hand", "allegro", "--epochs", "0"], {}, 2,
      r"error: argument --epochs: '0' is not a whole number of at least 1$"),
-    ("grasp-unknown-hand", ["tools/scripted_grasp.py", "--hands", "nope"], {}, 2,
+    ("grasp-unknown-hand", [*CLI, "grasp-check", "--hands", "nope"], {}, 2,
      rf"error: unknown hand 'nope'; {VALID_HANDS}$"),
     ("bench-envs-not-counts", ["tools/bench_env.py", "--envs", "8,abc", "--device", "cpu"], {}, 2,
      r"error: argument --envs: '8,abc' is not a comma-separated list of positive env counts$"),
     ("bench-unknown-object", ["tools/bench_env.py", "--envs", "4", "--object", "nope", "--device", "cpu"], {}, 2,
      r"error: unknown object 'nope'; valid: "),
-    ("tables-missing-results", ["tools/make_tables.py", "--results", "{fx}/no_results"], {}, 1,
+    ("tables-missing-results", [*CLI, "tables", "--results", "{fx}/no_results"], {}, 1,
      r"^error: results folder .*no_results not found$"),
-    ("publish-missing-file", ["tools/publish.py", "{fx}/missing.json"], {}, 1,
+    ("publish-missing-file", [*CLI, "publish", "{fx}/missing.json"], {}, 1,
      r"^error: .*missing.json: no such file$"),
-    ("demo-unknown-hand", ["tools/demo.py", "--hand", "nope"], {}, 1, rf"^error: unknown hand 'nope'; {VALID_HANDS}$"),
-    ("demo-truncated-policy", ["tools/demo.py", "--policy", "{fx}/truncated.pt"], {}, 1,
+    ("demo-unknown-hand", [*CLI, "demo", "--hand", "nope"], {}, 1, rf"^error: unknown hand 'nope'; {VALID_HANDS}$"),
+    ("demo-truncated-policy", [*CLI, "demo", "--policy", "{fx}/truncated.pt"], {}, 1,
      r"^error: checkpoint .*truncated.pt is corrupt or not a torch checkpoint: "),
 ]
 
@@ -225,16 +226,17 @@ def test_bad_input_ends_with_one_line_and_a_failing_status(outcomes: dict[str, d
 
 def test_a_forked_row_ends_as_the_command_itself_does(outcomes: dict[str, dict], fixture_files: Path,
                                                       tmp_path: Path) -> None:
-    """The table's runner (tests/cli_fork.py) against a plain ``python -m`` of one row."""
+    """The table's runner (tests/cli_fork.py) against the installed ``crossdex`` of one row."""
     name, argv, *_ = next(row for row in ROWS if row[0] == "eval-foreign-checkpoint")
-    run = subprocess.run([sys.executable, *[a.format(fx=fixture_files) for a in argv]], capture_output=True,
+    crossdex = Path(sys.executable).parent / "crossdex"
+    run = subprocess.run([str(crossdex), *[a.format(fx=fixture_files) for a in argv[len(CLI):]]], capture_output=True,
                          text=True, timeout=300, cwd=REPO_ROOT, env={**os.environ, "CROSSDEX_OUT": str(tmp_path)})
     forked = outcomes[name]
     assert run.returncode == forked["returncode"] == 1
     assert stderr_lines(run.stderr)[-1] == stderr_lines(forked["stderr"])[-1]
 
 
-KILL_RUN = ["-m", "crossdex.rl.train_teacher", "--object", "box", "--hands", "allegro", "--envs", "4",
+KILL_RUN = ["-m", "crossdex.cli", "teacher", "--object", "box", "--hands", "allegro", "--envs", "4",
             "--device", "cpu", "--no-record", "--eval-episodes", "1", "--eval-envs", "1", "--eval-hands", "train",
             "--eval-rules", "consecutive", "--eval-starts", "own", "--env", "episode_length=40", "--save-interval"]
 ITERATIONS, SAVE_INTERVAL, KILLS = 10, 2, 2

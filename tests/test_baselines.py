@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-
 import pytest
 import torch
 
@@ -11,12 +9,11 @@ from crossdex.errors import ConfigError, UnknownNameError
 from crossdex.hands.slots import LABEL_WIDTH, MAX_HAND_DOF
 from crossdex.rl.baselines import (
     ablation_values,
-    add_method_args,
     env_overrides,
     infer_method,
     method_names,
+    method_env_overrides,
     method_overrides,
-    overrides_from_args,
 )
 
 HANDS = ["allegro", "ability"]
@@ -71,19 +68,22 @@ def test_methods_and_ablations_are_recovered_from_settings():
     assert ablation_values({})["mount_randomization"] == "on"
 
 
-def test_cli_flags():
-    p = argparse.ArgumentParser()
-    p.add_argument("--action-mode", default="eigengrasp")
-    add_method_args(p)
-    assert overrides_from_args(p.parse_args([])) == ("crossdex", method_overrides("crossdex"))
-    assert overrides_from_args(p.parse_args(["--action-mode", "raw"]))[0] == "mt_raw_a"
-    method, over = overrides_from_args(p.parse_args(["--method", "mt_raw_o", "--k", "18", "--mount-randomization",
-                                                     "off"]))
+def test_method_flags():
+    from crossdex.cli import parse
+    from crossdex.cli.common import ablations
+
+    def overrides(argv: list[str]) -> tuple[str, dict]:
+        args, _ = parse(["teacher", "--object", "box", *argv])
+        return method_env_overrides(args.method, args.action_mode, ablations(args))
+
+    assert overrides([]) == ("crossdex", method_overrides("crossdex"))
+    assert overrides(["--action-mode", "raw"])[0] == "mt_raw_a"
+    method, over = overrides(["--method", "mt_raw_o", "--k", "18", "--mount-randomization", "off"])
     assert method == "mt_raw_o" and over["num_eigengrasps"] == 18 and over["mount_noise_std"] == 0.0
     with pytest.raises(ConfigError, match="contradicts --method crossdex"):
-        overrides_from_args(p.parse_args(["--method", "crossdex", "--action-mode", "raw"]))
+        overrides(["--method", "crossdex", "--action-mode", "raw"])
     with pytest.raises(SystemExit):
-        p.parse_args(["--objective", "nope"])
+        overrides(["--objective", "nope"])
 
 
 @pytest.mark.parametrize("method", method_names())

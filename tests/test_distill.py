@@ -6,6 +6,7 @@ import json
 
 import pytest
 import torch
+from conftest import command
 
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
@@ -15,23 +16,22 @@ from crossdex.rl.student import StudentCfg, StudentPolicy
 
 OBJECTS = ["025_mug", "054_softball"]
 HANDS = "allegro,ability"
+teacher, distill, evaluate = command("teacher"), command("distill"), command("eval")
 COMMON = ["--hands", HANDS, "--envs", "16", "--device", "cpu", "--eval-episodes", "4", "--eval-envs", "4",
           "--allow-standin-retarget", "--save-interval", "1"]
 
 
 @pytest.fixture(scope="module")
 def distilled(tmp_path_factory):
-    from crossdex.rl import train_student, train_teacher
-
     root = tmp_path_factory.mktemp("distill")
     for obj in OBJECTS:
-        train_teacher.main(["--object", obj, *COMMON, "--eval-hands", "allegro", "--iters", "2", "--no-record",
-                            "--env", "episode_length=40",  # the student inherits it: short evaluations
-                            "--run-dir", str(root / "teachers" / obj), "--results-dir", str(root / "results")])
+        teacher(["--object", obj, *COMMON, "--eval-hands", "allegro", "--iters", "2", "--no-record",
+                 "--env", "episode_length=40",  # the student inherits it: short evaluations
+                 "--run-dir", str(root / "teachers" / obj), "--results-dir", str(root / "results")])
     args = ["--objects", ",".join(OBJECTS), *COMMON, "--teacher-runs", str(root / "teachers"),
             "--experts", str(root / "no-experts.yaml"), "--run-dir", str(root / "student"),
             "--results-dir", str(root / "results"), "--eval-hands", "train"]
-    first = train_student.main([*args, "--iters", "2"])
+    first = distill([*args, "--iters", "2"])
     return root, args, first
 
 
@@ -49,12 +49,10 @@ def test_distillation_writes_student_eval_and_checkpoints(distilled):
 
 
 def test_distillation_resumes(distilled):
-    from crossdex.rl import train_student
-
     root, args, _ = distilled
     saved = load_checkpoint(newest_checkpoint(root / "student", "student"))
-    resumed = train_student.main([*args, "--iters", "3", "--resume", "--no-teacher-eval", "--eval-hands", "allegro",
-                                  "--eval-rules", "forced_lift,consecutive"])
+    resumed = distill([*args, "--iters", "3", "--resume", "--no-teacher-eval", "--eval-hands", "allegro",
+                       "--eval-rules", "forced_lift,consecutive"])
     m = resumed["metrics"]
     assert m["iterations"] == 3 and m["success_rule"] == "forced_lift"
     assert set(m["by_success_rule"]) == {"forced_lift", "consecutive"}
@@ -65,13 +63,11 @@ def test_distillation_resumes(distilled):
     assert step(final) > step(saved)
 
 
-def test_eval_cli_scores_a_student_per_object(distilled):
-    from crossdex.rl import eval_cli
-
+def test_eval_scores_a_student_per_object(distilled):
     root, _, _ = distilled
-    out = eval_cli.main(["--ckpt", str(newest_checkpoint(root / "student", "student")), "--hands", "allegro",
-                         "--envs-per-hand", "4", "--episodes", "4", "--device", "cpu", "--allow-standin-retarget",
-                         "--results-dir", str(root / "results")])
+    out = evaluate(["--ckpt", str(newest_checkpoint(root / "student", "student")), "--hands", "allegro",
+                    "--envs-per-hand", "4", "--episodes", "4", "--device", "cpu", "--allow-standin-retarget",
+                    "--results-dir", str(root / "results")])
     record = json.loads(out["result_path"].read_text())
     assert record["kind"] == "student_eval" and set(record["metrics"]["success_per_object"]) == set(OBJECTS)
 
@@ -90,7 +86,7 @@ def test_student_evaluation_that_skips_a_training_hand_is_an_error(distilled, mo
     monkeypatch.setattr(train_student, "make_env", make_env)
     before = sorted((root / "results").glob("student_eval-*.json"))
     with pytest.raises(CrossDexError, match="evaluation failed for hand 'ability'"):
-        train_student.main([*args, "--iters", "1", "--resume", "--no-teacher-eval"])
+        distill([*args, "--iters", "1", "--resume", "--no-teacher-eval"])
     assert sorted((root / "results").glob("student_eval-*.json")) == before  # no result file without numbers
 
 

@@ -1,4 +1,4 @@
-"""The reference docs say what the code does: docs/training.md's tables of ``train_teacher`` options and of make
+"""The reference docs say what the code does: docs/training.md's tables of ``crossdex teacher`` options and of make
 variables name every option and give the defaults that the parser and the Makefile hold."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from crossdex.rl.train_teacher import parse_args
+from crossdex.cli import main, parse
 
 ROOT = Path(__file__).resolve().parents[1]
 TRAINING = ROOT / "docs" / "training.md"
@@ -43,12 +43,12 @@ def as_text(value: object) -> str:
 
 def test_every_teacher_option_is_documented_with_its_default(capsys):
     with pytest.raises(SystemExit):
-        parse_args(["--help"])
+        main(["teacher", "--help"])
     options = set(re.findall(r"^\s+(?:-\w, )?(--[a-z][\w-]*)", capsys.readouterr().out, re.M)) - {"--help"}
-    rows = table_after("## `train_teacher` options")
+    rows = table_after("## `crossdex teacher` options")
     documented = {opt for row in rows for opt in re.findall(r"`(--[a-z][\w-]*)", row[0])}
     assert options <= documented, f"undocumented options: {sorted(options - documented)}"
-    defaults = parse_args(["--object", "025_mug"])
+    defaults, _ = parse(["teacher", "--object", "025_mug"])
     checked = 0
     for option_cell, default_cell, _ in rows:
         value = literal(default_cell)

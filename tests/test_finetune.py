@@ -7,12 +7,13 @@ import json
 
 import pytest
 import torch
+from conftest import command
 
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.rl.checkpoint import load_checkpoint
-from crossdex.rl.finetune import main as finetune
 from crossdex.rl.train_teacher import latest_checkpoint
-from crossdex.rl.train_teacher import main as train_teacher
+
+finetune, train_teacher = command("finetune"), command("teacher")
 
 TEACHER = ["--object", "box", "--hands", "allegro", "--envs", "16", "--device", "cpu", "--eval-episodes", "1",
            "--eval-envs", "1", "--eval-hands", "train", "--allow-standin-retarget", "--save-interval", "1",
@@ -145,32 +146,35 @@ def test_kl_term_enters_the_loss():
 
 
 def test_missing_retarget_net_is_trained_first(monkeypatch, tmp_path):
-    from crossdex.retarget import cli as retarget_cli
-    from crossdex.retarget import network
+    from crossdex.retarget import network, training
     from crossdex.rl.finetune import ensure_retarget_net
 
     calls = []
     weights = tmp_path / "net-k3-vector.pt"
     monkeypatch.setattr(network, "net_paths", lambda hand, k, objective: (weights, tmp_path / "card.json"))
 
-    def fake_cli(argv):  # a net and a card recording the current inputs, as the CLI writes them
-        calls.append(argv)
+    def fake_train(settings):  # a net and a card recording the current inputs, as training writes them
+        calls.append((settings.hand, settings.k, settings.objective))
         weights.write_bytes(b"trained")
         fingerprint = network.inputs_fingerprint(network.net_inputs("leap", 3, "vector"))
         (tmp_path / "card.json").write_text(json.dumps({"inputs_sha256": fingerprint}))
-        return 0
+        return [{}]
 
-    monkeypatch.setattr(retarget_cli, "main", fake_cli)
+    monkeypatch.setattr(training, "train_nets", fake_train)
     settings = {"action_mode": "eigengrasp", "num_eigengrasps": 3, "retarget_objective": "vector"}
     ensure_retarget_net("leap", settings, allow_standin=True)
     ensure_retarget_net("leap", {**settings, "action_mode": "raw"}, allow_standin=False)
     assert calls == []
     ensure_retarget_net("leap", settings, allow_standin=False)
-    assert calls == [["--hand", "leap", "--k", "3", "--objective", "vector"]]
+    assert calls == [("leap", 3, "vector")]
     ensure_retarget_net("leap", settings, allow_standin=False)  # now present: not trained again
     assert len(calls) == 1
     weights.unlink()
-    monkeypatch.setattr(retarget_cli, "main", lambda argv: 2)
+
+    def failing(settings):
+        raise CrossDexError("no hand")
+
+    monkeypatch.setattr(training, "train_nets", failing)
     with pytest.raises(CrossDexError, match="retarget network of leap failed"):
         ensure_retarget_net("leap", settings, allow_standin=False)
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import warnings
 
 import pytest
+from conftest import command
 
 from crossdex.hands import hand_names, load_hand
-from crossdex.hands.check import UrdfWarning, check_urdf, hand_report, main, warn_urdfs
+from crossdex.hands.check import UrdfWarning, check_urdf, hand_report, warn_urdfs
 
 BOX = '<geometry><box size="0.04 0.04 0.04"/></geometry>'
 GOOD_INERTIA = 'ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"'
@@ -64,7 +65,7 @@ def test_warning_once_per_hand(tmp_path, monkeypatch):
         findings = warn_urdfs("badhand", "robots/bad.urdf", "robots/bad.urdf")
     assert len(caught) == 1 and len(findings) == 8  # the same file twice: each finding once
     msg = str(caught[0].message)
-    assert msg.startswith("hand badhand: 8 implausible URDF values (`python -m crossdex.hands.check badhand`")
+    assert msg.startswith("hand badhand: 8 implausible URDF values (`crossdex hand-check badhand`")
     assert "robots/bad.urdf: link 'light': mass -0.2 kg" in msg and msg.endswith("; and 5 more")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -72,6 +73,7 @@ def test_warning_once_per_hand(tmp_path, monkeypatch):
 
 
 def test_registered_hands_and_cli(capsys):
+    main = command("hand-check")
     for hand in hand_names():  # every registered hand's URDFs parse and are checked
         reports = hand_report(hand)
         assert reports and all(r.links > 0 and r.joints >= load_hand(hand).num_dof for r in reports)

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import checkout_status, load_tool
+from conftest import checkout_status, command
 
 from crossdex.errors import CrossDexError
 from crossdex.paths import output_dir
@@ -31,27 +31,31 @@ def test_results_and_runs_default_to_the_output_root(monkeypatch, tmp_path):
 
 
 def test_make_tables_is_local_unless_published(monkeypatch, tmp_path):
-    tool = load_tool("make_tables")
+    from crossdex.cli import tables
+
+    tool = command("tables")
     published, published_md = tmp_path / "docs" / "results", tmp_path / "docs" / "results.md"
-    monkeypatch.setattr(tool, "PUBLISHED_RESULTS_DIR", published)
-    monkeypatch.setattr(tool, "PUBLISHED_TABLES", published_md)
+    monkeypatch.setattr(tables, "PUBLISHED_RESULTS_DIR", published)
+    monkeypatch.setattr(tables, "PUBLISHED_TABLES", published_md)
     monkeypatch.setenv("CROSSDEX_OUT", str(tmp_path / "out"))
     _result(published, "env_bench-a")
     _result(tmp_path / "out" / "results", "env_bench-local")
-    assert tool.main([]) == 0
+    assert tool([]) == 0
     assert "from the 2 result files" in (tmp_path / "out" / "results.md").read_text()
     assert not published_md.exists()
-    assert tool.main(["--publish"]) == 0
+    assert tool(["--publish"]) == 0
     assert "from the 1 result files" in published_md.read_text()  # the smoke run stays out of the published tables
     with pytest.raises(SystemExit):
-        tool.main(["--publish", "--results", str(published)])
+        tool(["--publish", "--results", str(published)])
 
 
 def test_publish_checks_every_file_first_and_never_replaces_a_result(monkeypatch, tmp_path, capsys):
-    tool = load_tool("publish")
+    from crossdex import paths
+
+    tool = command("publish")
     docs_results, docs_img = tmp_path / "docs" / "results", tmp_path / "docs" / "img"
-    monkeypatch.setattr(tool, "PUBLISHED_RESULTS_DIR", docs_results)
-    monkeypatch.setattr(tool, "PUBLISHED_IMG_DIR", docs_img)
+    monkeypatch.setattr(paths, "PUBLISHED_RESULTS_DIR", docs_results)
+    monkeypatch.setattr(paths, "PUBLISHED_IMG_DIR", docs_img)
     monkeypatch.setenv("CROSSDEX_OUT", str(tmp_path / "out"))
     good = _result(tmp_path / "out" / "results", "env_bench-good")
     image = tmp_path / "out" / "img" / "hands" / "leap.png"
@@ -60,28 +64,28 @@ def test_publish_checks_every_file_first_and_never_replaces_a_result(monkeypatch
     lacking = tmp_path / "lacking.json"
     lacking.write_text(json.dumps({"kind": "env_bench", "metrics": {}}))
     with pytest.raises(CrossDexError, match="lacks command, commit, device, date, wall_s, config"):
-        tool.main([str(good), str(lacking)])
+        tool([str(good), str(lacking)])
     assert not docs_results.exists()  # nothing copied when one file is bad
     broken = tmp_path / "broken.json"
     broken.write_text("{")
     with pytest.raises(CrossDexError, match="not a readable result JSON"):
-        tool.main([str(broken)])
+        tool([str(broken)])
     with pytest.raises(CrossDexError, match="valid: result .json"):
-        tool.main([str(good), str(Path(__file__))])
-    tool.main([str(good), str(image)])
+        tool([str(good), str(Path(__file__))])
+    tool([str(good), str(image)])
     assert (docs_results / good.name).read_text() == good.read_text()
     assert (docs_img / "hands" / "leap.png").read_bytes() == b"\x89PNG"  # its path under runs/img/ is kept
-    tool.main([str(good)])
+    tool([str(good)])
     assert "already published" in capsys.readouterr().out
     _result(tmp_path / "elsewhere", good.stem, device="NVIDIA H200")
     with pytest.raises(CrossDexError, match="exists with other content"):
-        tool.main([str(tmp_path / "elsewhere" / good.name)])
+        tool([str(tmp_path / "elsewhere" / good.name)])
 
 
 def test_render_and_tables_leave_the_checkout_unchanged(tmp_path, monkeypatch):
     monkeypatch.setenv("CROSSDEX_OUT", str(tmp_path))
     before = checkout_status()
-    load_tool("render_hands").main(["--hands", "allegro"])
-    assert load_tool("make_tables").main([]) == 0
+    command("render")(["--hands", "allegro"])
+    assert command("tables")([]) == 0
     assert checkout_status() == before
     assert (tmp_path / "img" / "hands" / "allegro.png").is_file() and (tmp_path / "results.md").is_file()

@@ -1,9 +1,10 @@
 """The Makefile and the docs agree: every ``VAR=`` the docs give a target is one its recipe reads, and the
-evaluation episodes and the distillation objects reach the commands."""
+evaluation episodes and the distillation objects reach the commands, which are ``crossdex`` subcommands."""
 
 from __future__ import annotations
 
 import re
+import shlex
 import shutil
 import subprocess
 from pathlib import Path
@@ -80,3 +81,29 @@ def test_episodes_reach_the_commands_and_distill_defaults_to_ycb5():
     plain = subprocess.run(["make", "-n", "teacher", "DEVICE=cpu"], cwd=ROOT, capture_output=True, text=True,
                            check=True).stdout
     assert "episodes" not in plain  # no EPISODES: the command picks its default
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+def test_targets_run_crossdex_subcommands_whose_options_exist():
+    """Each command target runs ``$(BIN)/crossdex <sub>`` and every option it passes parses; a multi-GPU teacher
+    runs the same subcommand through torch.distributed.run."""
+    from crossdex.cli import COMMANDS, parse
+
+    targets = {"demo": "demo", "grasp-check": "grasp-check", "start-states": "start-states",
+               "fall-report": "fall-report", "approach-report": "approach-report", "assets": "objects",
+               "retarget": "retarget", "hand-check": "hand-check", "teacher": "teacher", "teachers": "teachers",
+               "distill": "distill", "finetune": "finetune", "tables": "tables", "publish": "publish", "eval": "eval",
+               "render": "render"}
+    for target, sub in targets.items():
+        out = subprocess.run(["make", "-n", target, "DEVICE=cpu", "CKPT=x.pt", "FILES=a.json", "FINISH=100",
+                              "SCENE=cone=elliptic", "RESUME=1", "FROM=x.pt", "PUBLISH=1"], cwd=ROOT,
+                             capture_output=True, text=True, check=True).stdout.replace("\\\n", " ")
+        [line] = [ln for ln in out.splitlines() if "/crossdex " in ln]
+        argv = shlex.split(line.split("/crossdex ", 1)[1])
+        assert argv[0] == sub and sub in COMMANDS, (target, line)
+        args, _ = parse(argv)  # an option the subcommand lacks exits with status 2
+        assert args.command == sub
+    multi = subprocess.run(["make", "-n", "teacher", "GPUS=2", "DEVICE=cpu"], cwd=ROOT, capture_output=True,
+                           text=True, check=True).stdout
+    assert re.search(r"-m torch\.distributed\.run --standalone --nproc_per_node=2 -m crossdex\.cli teacher --object",
+                     multi), multi

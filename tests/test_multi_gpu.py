@@ -32,10 +32,10 @@ def free_port() -> int:
 
 
 def torchrun(root, name: str, *extra: str) -> dict:
-    """Two ranks of train_teacher; returns both ranks' dumps."""
+    """Two ranks of `crossdex teacher`; returns both ranks' dumps."""
     dump = root / name
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_addr=127.0.0.1",
-           f"--master_port={free_port()}", "-m", "crossdex.rl.train_teacher", *ARGS, "--run-dir", str(root / "run"),
+           f"--master_port={free_port()}", "-m", "crossdex.cli", "teacher", *ARGS, "--run-dir", str(root / "run"),
            "--results-dir", str(root / "results"), "--dump-rank-state", str(dump), *extra]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(cmd, cwd=REPO_ROOT, env=env, capture_output=True, text=True, timeout=900)

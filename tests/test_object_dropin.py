@@ -1,5 +1,5 @@
 """Objects added by mesh alone (crossdex.objects.dropin): every field derived, built with a tiny CoACD setting by
-tools/build_objects.py, then loaded by name in a scene; bad meshes and object.yaml files give one line (CPU)."""
+crossdex objects, then loaded by name in a scene; bad meshes and object.yaml files give one line (CPU)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import load_tool
+from conftest import command
 from crossdex.errors import AssetError, ConfigError
 from crossdex.objects import dropin as dropin_module
 from crossdex.objects import mass_properties, object_info, object_names, resolve_objects
@@ -59,8 +59,8 @@ def test_a_mesh_becomes_an_object_usable_by_name(dropin, tmp_path, capsys):
     assert (tmp_path / "cache" / "objects" / "tiny_box" / "info.json").is_file()  # measured once per mesh
 
     (tmp_path / "tiny.yaml").write_text(TINY_COACD)
-    build = load_tool("build_objects")
-    assert build.main(["--objects", "tiny_box", "--jobs", "1", "--cfg", str(tmp_path / "tiny.yaml"),
+    build = command("objects")
+    assert build(["--objects", "tiny_box", "--jobs", "1", "--cfg", str(tmp_path / "tiny.yaml"),
                        "--out", str(tmp_path / "results")]) == 0
     out = capsys.readouterr().out
     assert "tiny_box                     drop-in mesh.stl: 0.040 x 0.030 x 0.050 m, 60.0 cm^3" in out

@@ -252,8 +252,9 @@ def test_input_errors():
 
 
 def test_cli_errors(capsys):
-    from crossdex.retarget.cli import main
+    from conftest import command
 
+    main = command("retarget")
     assert main(["--hand", "nohand"]) == 2
     assert main(["--hand", "shadow", "--k", "2"]) == 2
     assert main(["--hand", "shadow", "--objective", "x"]) == 2

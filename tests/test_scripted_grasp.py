@@ -135,19 +135,14 @@ def test_a_pinch_closes_with_the_point_between_thumb_and_index_tips_at_the_objec
         GraspScript(hand_pose="pinch", approach="side")
 
 
-def test_the_grasp_tools_refuse_a_pinch_from_the_side_with_one_usage_line(capsys):
-    import argparse
+def test_the_grasp_commands_refuse_a_pinch_from_the_side_with_one_usage_line(capsys):
+    from crossdex.cli import main
 
-    from crossdex.grasps.scripted import add_grasp_cli_args, grasp_cli_inputs
-
-    p = argparse.ArgumentParser()
-    add_grasp_cli_args(p, copies=1)
-    with pytest.raises(SystemExit) as exc:
-        grasp_cli_inputs(p, p.parse_args(["--object", "box", "--hands", "allegro", "--hand-pose", "pinch",
-                                          "--approach", "side"]))
-    assert exc.value.code == 2
-    assert "a pinch grasp comes from the top, not approach 'side'" in capsys.readouterr().err
-
+    for command in ("grasp-check", "start-states"):
+        with pytest.raises(SystemExit) as exc:
+            main([command, "--object", "box", "--hands", "allegro", "--hand-pose", "pinch", "--approach", "side"])
+        assert exc.value.code == 2
+        assert "a pinch grasp comes from the top, not approach 'side'" in capsys.readouterr().err
 
 
 def test_a_hands_own_grasp_set_back_moves_its_power_grasp_back_along_the_fingers():

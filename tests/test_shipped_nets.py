@@ -9,16 +9,19 @@ import shutil
 
 import pytest
 import torch
+from conftest import command
 
 from crossdex.envs.actions import require_retarget_nets
 from crossdex.errors import AssetError, CrossDexError
 from crossdex.hands import hand_names, load_hand, registry
 from crossdex.hands.slots import SHIPPED_LABEL_SLOTS
 from crossdex.paths import CFG_DIR, REPO_ROOT
-from crossdex.retarget import cli, dataset, network
+from crossdex.retarget import dataset, network
 from crossdex.retarget.network import RetargetNet, changed_inputs, find_retarget_net, inputs_fingerprint
 from crossdex.retarget.network import load_retarget_net, net_inputs, net_paths, save_retarget_net, shipped_paths
 from crossdex.retarget.publish import publish
+
+retarget = command("retarget")
 
 HAND = "inspire"  # the smallest net (12 joints)
 YAML = f"cfg/hands/{HAND}.yaml"
@@ -148,18 +151,18 @@ def test_every_missing_hand_in_one_error(store):
 def test_publish_refuses_a_stale_card(store, capsys):
     stale = {**net_inputs(HAND), YAML: "0" * 64}
     save_retarget_net(tiny_net(), {"inputs": stale}, HAND)
-    assert cli.main(["--publish", "--hand", HAND]) == 2
+    assert retarget(["--publish", "--hand", HAND]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert err.startswith(f"error: cannot publish {HAND}:") and f"({YAML} changed)" in err
     assert not (store / "models").exists()  # nothing copied
-    assert cli.main(["--publish", "--hand", "shadow,allegro"]) == 2  # nothing built here
+    assert retarget(["--publish", "--hand", "shadow,allegro"]) == 2  # nothing built here
     assert "no network in the build cache" in capsys.readouterr().err
 
     _, card_path = net_paths(HAND)  # a card from before fingerprints: gets the current inputs' one
     card = json.loads(card_path.read_text())
     card_path.write_text(json.dumps({k: v for k, v in card.items() if not k.startswith("inputs")}))
-    assert cli.main(["--publish", "--hand", HAND, "--models-dir", str(store / "elsewhere")]) == 0
+    assert retarget(["--publish", "--hand", HAND, "--models-dir", str(store / "elsewhere")]) == 0
     shipped = json.loads((store / "elsewhere" / "retarget" / HAND / "net-k9-dexpilot.json").read_text())
     assert shipped["inputs_sha256"] == inputs_fingerprint(net_inputs(HAND))
 

@@ -2,29 +2,24 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
+from conftest import command
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.envs.start_states import STAGE_NAMES, parse_stages, save_start_states, start_states_path
 from crossdex.errors import AssetError, ConfigError
 from crossdex.grasps.capture import STAGES, capture_grasp_states, capture_steps
 from crossdex.grasps.scripted import GraspScript, side_script
+from crossdex.rl import approach_report
+from crossdex.rl.train_teacher import latest_checkpoint
+
+teacher, distill, finetune, evaluate, approach = (command(name) for name in ("teacher", "distill", "finetune", "eval",
+                                                                              "approach-report"))
 
 HANDS = ["shadow", "allegro"]
 SET_BACKS = (0.04, 0.05)
-
-
-def approach_report_tool():
-    """``tools/approach_report.py`` as a module (tools/ is not a package)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-    import approach_report
-
-    return approach_report
 
 
 def box_env(num_envs: int, **overrides) -> GraspEnv:
@@ -211,22 +206,20 @@ def test_bad_start_state_settings_are_refused(overrides, match):
 def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captured, monkeypatch, tmp_path):
     import json
 
-    from crossdex.rl import eval_cli, train_teacher
-
     cache, _ = captured
     monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
-    out = train_teacher.main(["--object", "box", "--hands", ",".join(HANDS), "--envs", "8", "--device", "cpu",
-                              "--iters", "1", "--eval-episodes", "2", "--eval-envs", "2", "--eval-hands", "train",
-                              "--allow-standin-retarget", "--no-record", "--run-dir", str(tmp_path / "run"),
-                              "--results-dir", str(tmp_path / "res"), "--env", "start_state_fraction=0.5",
-                              "episode_length=30"])
+    out = teacher(["--object", "box", "--hands", ",".join(HANDS), "--envs", "8", "--device", "cpu",
+                   "--iters", "1", "--eval-episodes", "2", "--eval-envs", "2", "--eval-hands", "train",
+                   "--allow-standin-retarget", "--no-record", "--run-dir", str(tmp_path / "run"),
+                   "--results-dir", str(tmp_path / "res"), "--env", "start_state_fraction=0.5",
+                   "episode_length=30"])
     record = json.loads(out["result_path"].read_text())
     assert record["config"]["env_overrides"]["start_state_fraction"] == 0.5
-    ckpt = train_teacher.latest_checkpoint(out["run_dir"])
+    ckpt = latest_checkpoint(out["run_dir"])
     assert "start_state_fraction" not in torch.load(ckpt, weights_only=True)["infos"]["env"]["env_cfg"]
-    res = eval_cli.main(["--ckpt", str(ckpt), "--hands", ",".join(HANDS), "--envs-per-hand", "2", "--episodes", "2",
-                         "--device", "cpu", "--allow-standin-retarget", "--from-start-states",
-                         "--results-dir", str(tmp_path / "res")])
+    res = evaluate(["--ckpt", str(ckpt), "--hands", ",".join(HANDS), "--envs-per-hand", "2", "--episodes", "2",
+                    "--device", "cpu", "--allow-standin-retarget", "--from-start-states",
+                    "--results-dir", str(tmp_path / "res")])
     saved = json.loads(res["result_path"].read_text())
     assert saved["kind"] == "grasp_start_eval" and saved["config"]["from_start_states"] is True
     assert set(saved["metrics"]["success"]) == set(HANDS)
@@ -234,21 +227,19 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
     assert {h: banks[h]["box"]["states"] for h in HANDS} == {h: len(s) for h, s in zip(HANDS, captured[1])}
     assert all(len(banks[h]["box"]["sha256"]) == 16 for h in HANDS)
     # An evaluation in other settings than training's (a bent-elbow rest pose) names them and stays out of tables.
-    bent = eval_cli.main(["--ckpt", str(ckpt), "--hands", HANDS[0], "--envs-per-hand", "2", "--episodes", "2",
-                          "--device", "cpu", "--allow-standin-retarget", "--env", "arm_rest_pose=[0,0,0.8,0,0,0]",
-                          "--results-dir", str(tmp_path / "res")])
+    bent = evaluate(["--ckpt", str(ckpt), "--hands", HANDS[0], "--envs-per-hand", "2", "--episodes", "2",
+                     "--device", "cpu", "--allow-standin-retarget", "--env", "arm_rest_pose=[0,0,0.8,0,0,0]",
+                     "--results-dir", str(tmp_path / "res")])
     assert json.loads(bent["result_path"].read_text())["config"]["eval_env_overrides"] == {
         "arm_rest_pose": [0, 0, 0.8, 0, 0, 0]}
     with pytest.raises(ConfigError, match="unknown key 'arm_rest'"):
-        eval_cli.main(["--ckpt", str(ckpt), "--hands", HANDS[0], "--device", "cpu", "--env", "arm_rest=[0]"])
+        evaluate(["--ckpt", str(ckpt), "--hands", HANDS[0], "--device", "cpu", "--env", "arm_rest=[0]"])
     with pytest.raises(SystemExit):  # a setting of the evaluation itself: one usage line
-        eval_cli.main(["--ckpt", str(ckpt), "--device", "cpu", "--env", "num_envs=4"])
+        evaluate(["--ckpt", str(ckpt), "--device", "cpu", "--env", "num_envs=4"])
     # The approach report from the captured states: every palm starts near the object, so it was near at once.
-    approach_report = approach_report_tool()
-
-    report = approach_report.main(["--ckpt", str(ckpt), "--envs-per-hand", "2", "--steps", "6", "--pose-step", "3",
-                                   "--device", "cpu", "--from-start-states", "--allow-standin-retarget",
-                                   "--results-dir", str(tmp_path / "res")])
+    report = approach(["--ckpt", str(ckpt), "--envs-per-hand", "2", "--steps", "6", "--pose-step", "3",
+                       "--device", "cpu", "--from-start-states", "--allow-standin-retarget",
+                       "--results-dir", str(tmp_path / "res")])
     for hand in HANDS:
         r = report["per_hand"][hand]
         assert r["min_palm_dist"] <= 0.15 and r["near_steps"] >= 1 and r["highest_height"] >= 0.29
@@ -258,25 +249,23 @@ def test_teacher_trains_with_start_states_and_evaluates_from_either_start(captur
 def test_student_distils_with_start_states_and_is_scored_from_grasps(captured, monkeypatch, tmp_path):
     import json
 
-    from crossdex.rl import eval_cli, train_student, train_teacher
-
     cache, states = captured
     monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
     common = ["--hands", ",".join(HANDS), "--device", "cpu", "--eval-envs", "2", "--eval-episodes", "2",
               "--eval-hands", "train", "--allow-standin-retarget", "--results-dir", str(tmp_path / "res")]
-    train_teacher.main(["--object", "box", *common, "--envs", "4", "--iters", "1", "--no-record",
-                        "--run-dir", str(tmp_path / "teachers" / "box"), "--env", "episode_length=30"])
-    out = train_student.main(["--objects", "box", *common, "--envs", "4", "--iters", "1",
-                              "--teacher-runs", str(tmp_path / "teachers"), "--experts", str(tmp_path / "none.yaml"),
-                              "--run-dir", str(tmp_path / "student"), "--start-state-fraction", "1.0",
-                              "--start-stages", "grasp", "--eval-from-start-states"])
+    teacher(["--object", "box", *common, "--envs", "4", "--iters", "1", "--no-record",
+             "--run-dir", str(tmp_path / "teachers" / "box"), "--env", "episode_length=30"])
+    out = distill(["--objects", "box", *common, "--envs", "4", "--iters", "1",
+                   "--teacher-runs", str(tmp_path / "teachers"), "--experts", str(tmp_path / "none.yaml"),
+                   "--run-dir", str(tmp_path / "student"), "--start-state-fraction", "1.0",
+                   "--start-stages", "grasp", "--eval-from-start-states"])
     record = json.loads(out["result_path"].read_text())
     assert record["kind"] == "grasp_start_eval" and out["result_path"].name.startswith("grasp_start_eval-student-")
     assert record["config"]["start_state_fraction"] == 1.0 and record["config"]["start_state_stages"] == ["grasp"]
     assert set(record["metrics"]["success"]) == set(HANDS) == set(record["metrics"]["teacher_success"])
-    res = eval_cli.main(["--ckpt", str(out["metrics"]["checkpoint"]), "--hands", ",".join(HANDS),
-                         "--envs-per-hand", "2", "--episodes", "2", "--device", "cpu", "--allow-standin-retarget",
-                         "--from-start-states", "--results-dir", str(tmp_path / "res")])
+    res = evaluate(["--ckpt", str(out["metrics"]["checkpoint"]), "--hands", ",".join(HANDS),
+                    "--envs-per-hand", "2", "--episodes", "2", "--device", "cpu", "--allow-standin-retarget",
+                    "--from-start-states", "--results-dir", str(tmp_path / "res")])
     saved = json.loads(res["result_path"].read_text())
     assert saved["kind"] == "grasp_start_eval" and saved["metrics"]["objects"] == ["box"]
     assert {h: saved["config"]["start_state_banks"][h]["box"]["states"] for h in HANDS} == \
@@ -286,18 +275,16 @@ def test_student_distils_with_start_states_and_is_scored_from_grasps(captured, m
 def test_finetune_trains_and_is_scored_from_grasps(captured, monkeypatch, tmp_path):
     import json
 
-    from crossdex.rl import finetune, train_teacher
-
     cache, states = captured
     monkeypatch.setenv("CROSSDEX_CACHE", str(cache))
     common = ["--device", "cpu", "--eval-envs", "2", "--eval-episodes", "2", "--allow-standin-retarget",
               "--results-dir", str(tmp_path / "res")]
-    teacher = train_teacher.main(["--object", "box", "--hands", HANDS[0], *common, "--envs", "2", "--iters", "1",
-                                  "--eval-hands", "train", "--no-record", "--run-dir", str(tmp_path / "teacher"),
-                                  "--env", "episode_length=30"])
-    out = finetune.main(["--hand", HANDS[1], "--from", str(teacher["metrics"]["checkpoint"]), *common, "--envs", "2",
-                         "--iters", "1", "--run-dir", str(tmp_path / "ft"), "--start-state-fraction", "1.0",
-                         "--start-stages", "grasp", "--eval-from-start-states"])
+    pretrained = teacher(["--object", "box", "--hands", HANDS[0], *common, "--envs", "2", "--iters", "1",
+                          "--eval-hands", "train", "--no-record", "--run-dir", str(tmp_path / "teacher"),
+                          "--env", "episode_length=30"])
+    out = finetune(["--hand", HANDS[1], "--from", str(pretrained["metrics"]["checkpoint"]), *common, "--envs", "2",
+                    "--iters", "1", "--run-dir", str(tmp_path / "ft"), "--start-state-fraction", "1.0",
+                    "--start-stages", "grasp", "--eval-from-start-states"])
     record = json.loads(out["result_path"].read_text())
     assert record["kind"] == "grasp_start_eval"
     assert out["result_path"].name.startswith(f"grasp_start_eval-finetune-{HANDS[1]}-crossdex-box-")
@@ -361,8 +348,6 @@ def test_each_world_starts_from_the_bank_of_the_object_it_holds(tmp_path, monkey
 
 
 def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
-    approach_report = approach_report_tool()
-
     from crossdex.grasps.scripted import grasp_hand_actions
 
     env = box_env(2 * len(HANDS))
@@ -375,7 +360,6 @@ def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
 
 
 def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
-    approach_report = approach_report_tool()
     import mujoco
 
     from crossdex.envs.actions import scale_to_limits
@@ -398,10 +382,8 @@ def test_scripted_finish_lift_targets_raise_the_palm_by_the_asked_height():
 
 
 def test_scripted_finish_that_does_not_fit_the_rollout_is_refused(capsys):
-    approach_report = approach_report_tool()
-
     with pytest.raises(SystemExit) as exc:
-        approach_report.main(["--ckpt", "unused.pt", "--steps", "200", "--script-finish", "100"])
+        approach(["--ckpt", "unused.pt", "--steps", "200", "--script-finish", "100"])
     assert exc.value.code == 2
     assert "--script-finish 100 must be in [0, --steps - 160 = 40]" in capsys.readouterr().err
 
@@ -411,10 +393,8 @@ def test_scripted_finish_that_does_not_fit_the_rollout_is_refused(capsys):
     (["--from-start-states", "--start-stages", "grasp,lift"], "--start-stages: stages 'grasp,lift': choose from"),
 ])
 def test_eval_start_stages_are_checked_before_anything_loads(argv, message, capsys):
-    from crossdex.rl import eval_cli
-
     with pytest.raises(SystemExit) as exc:
-        eval_cli.main(["--ckpt", "unused.pt", *argv])
+        evaluate(["--ckpt", "unused.pt", *argv])
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
 
@@ -434,7 +414,6 @@ def test_start_stages_option_defaults_to_the_hand_at_the_object():
 def test_the_stretched_out_rest_pose_is_close_to_singular_for_the_palm():
     """At the zero arm pose the palm can hardly move in one direction (a cartesian twist there needs large joint
     steps); with the elbow bent it moves freely. ``approach_report`` reports this as ``palm_reach_sigma``."""
-    approach_report = approach_report_tool()
     env = box_env(len(HANDS))
     sigma = {}
     for name, pose in (("rest", [0.0] * 6), ("bent", [0.0, 0.2, 0.4, 0.0, 0.2, 0.0])):

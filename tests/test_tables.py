@@ -6,8 +6,9 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import load_tool
+from conftest import command
 
+from crossdex.errors import CrossDexError
 from crossdex.hands import registry
 from crossdex.reports.page import build_tables
 from crossdex.reports.tables import NOT_RUN, load_results
@@ -267,17 +268,17 @@ def test_other_kinds_and_unreadable_files_are_listed(tables):
 
 
 def test_make_tables_tool_writes_markdown(tables, tmp_path):
-    tool = load_tool("make_tables")
+    tool = command("tables")
     out = tmp_path / "docs" / "results.md"
-    assert tool.main(["--results", str(tables[1]), "--out", str(out)]) == 0
+    assert tool(["--results", str(tables[1]), "--out", str(out)]) == 0
     text = out.read_text()
     for title in ("## Main results", "## Main results, the official code's test", "## Finetuning on an unseen hand", "## Ablation: retargeting objective",
                   "## Ablation: number of eigengrasps k", "## Ablation: randomization", "## Results not tabulated"):
         assert title in text
     assert f"| vector | paper | not run | 0.900{TRAIN_STAR} | 0.300{UNSEEN_STAR} | 0.841 / 0.435 (YCB-5) | 1 |" in text
     assert "from the 18 result files" in text
-    with pytest.raises(SystemExit, match="not found"):
-        tool.main(["--results", str(tmp_path / "nowhere"), "--out", str(out)])
+    with pytest.raises(CrossDexError, match="not found"):
+        tool(["--results", str(tmp_path / "nowhere"), "--out", str(out)])
 
 
 def test_results_of_one_run_id_are_one_run_wherever_its_checkpoint_lies(tmp_path):

@@ -7,11 +7,23 @@ import shutil
 
 import pytest
 import torch
+from conftest import command, parsed
 
+from crossdex.cli.common import UsageError
+from crossdex.cli.teacher import settings
 from crossdex.errors import ConfigError, CrossDexError
 from crossdex.rl.checkpoint import (CheckpointError, join_parts, load_checkpoint, prune_checkpoints, slim_checkpoint,
                                    split_file)
-from crossdex.rl.train_teacher import latest_checkpoint, main
+from crossdex.rl.train_teacher import latest_checkpoint
+
+main = command("teacher")
+eval_main = command("eval")
+
+
+def parse_args(argv: list[str]):
+    """The TeacherSettings of ``crossdex teacher ARGV``."""
+    return settings(parsed("teacher", argv))
+
 
 ARGS = ["--object", "box", "--hands", "allegro,ability", "--envs", "16", "--device", "cpu", "--eval-episodes", "4",
         "--eval-envs", "4", "--eval-hands", "train", "--allow-standin-retarget", "--save-interval", "1",
@@ -163,9 +175,7 @@ def test_training_time_is_cut_to_the_stop_time():
     assert training_seconds(1.0, 50.0, 100.0) == 0.0  # already past it
 
 
-def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
-    from crossdex.rl.eval_cli import main as eval_main
-
+def test_eval_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
     root, _ = trained
     out = eval_main(["--ckpt", str(latest_checkpoint(root / "run")), "--hands", "leap", "--envs-per-hand", "4",
                      "--episodes", "4", "--device", "cpu", "--allow-standin-retarget", "--results-dir", str(tmp_path)])
@@ -185,11 +195,12 @@ def test_eval_cli_scores_a_checkpoint_on_an_unseen_hand(trained, tmp_path):
 
 
 def test_compact_model_scores_like_its_checkpoint_and_enters_the_manifest(trained, tmp_path):
-    """models/: the actor alone, linear layers in fp16, far smaller than the checkpoint; eval_cli scores it (the
+    """models/: the actor alone, linear layers in fp16, far smaller than the checkpoint; `crossdex eval` scores it (the
     official start here) and its actions match the checkpoint's to fp16 precision; the manifest names it."""
     from crossdex.envs import GraspEnv, load_env_cfg
-    from crossdex.rl.eval_cli import main as eval_main, policy_from_checkpoint
-    from crossdex.rl.model_file import main as export_main
+    from crossdex.rl.checkpoint_eval import policy_from_checkpoint
+
+    export_main = command("export-model")
 
     root, first = trained
     ckpt = latest_checkpoint(root / "run")
@@ -319,9 +330,8 @@ def test_unknown_eval_rule_is_refused_before_training(capsys):
     assert "success_rule 'forced' is not one of consecutive, cumulative, forced_lift" in capsys.readouterr().err
 
 
-def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
+def test_a_recipe_fills_the_overrides_the_command_line_leaves_out():
     from crossdex.rl.config import load_recipe, recipe_names
-    from crossdex.rl.train_teacher import parse_args
 
     assert "grasp-curriculum" in recipe_names()
     recipe = load_recipe("grasp-curriculum")
@@ -337,22 +347,18 @@ def test_a_recipe_fills_the_overrides_the_command_line_leaves_out(capsys):
                        "--env", "episode_length=200", "--env", "success_steps=10"])
     assert args.scene == {"hand_damping": 0.2, "substeps": 8, "cone": "elliptic"}
     assert args.env == {"fall_height": 0.15, "episode_length": 200, "success_steps": 10}
-    with pytest.raises(SystemExit):
+    with pytest.raises(UsageError, match="unknown recipe 'grasp-curiculum'; valid: grasp-curriculum"):
         parse_args([*ARGS, "--recipe", "grasp-curiculum"])
-    assert "unknown recipe 'grasp-curiculum'; valid: grasp-curriculum" in capsys.readouterr().err
 
 
-def test_start_official_replaces_the_recipes_start_and_yields_to_the_command_line(capsys):
-    from crossdex.rl.train_teacher import parse_args
-
+def test_start_official_replaces_the_recipes_start_and_yields_to_the_command_line():
     args = parse_args([*ARGS, "--recipe", "grasp-curriculum", "--start", "official", "--env", "reset_hand_noise=0.1"])
     assert args.env["arm_rest_pose"] == [0.0] * 6 and args.env["reset_arm_noise_unit"] == "range"
     assert args.env["reset_hand_noise"] == 0.1 and args.env["arm_action"] == "cartesian"
-    assert args.start == "official" and args.eval_starts == ["own", "official"]
+    assert args.start == "official" and args.eval_starts == ("own", "official")
     for flag in ("--start", "--eval-starts"):
-        with pytest.raises(SystemExit):
+        with pytest.raises(UsageError, match="start 'zero' is not one of own, official"):
             parse_args([*ARGS, flag, "zero"])
-        assert "start 'zero' is not one of own, official" in capsys.readouterr().err
 
 
 def test_a_start_that_is_the_runs_own_is_scored_once(monkeypatch):
@@ -367,13 +373,13 @@ def test_a_start_that_is_the_runs_own_is_scored_once(monkeypatch):
         return {env.hands[0].name: {"success": 0.5, "fall": 0.25}}
 
     monkeypatch.setattr(tt, "evaluate_outcomes", fake_outcomes)
-    args = tt.parse_args([*ARGS, "--start", "official", "--eval-rules", "forced_lift"])
+    args = parse_args([*ARGS, "--start", "official", "--eval-rules", "forced_lift"])
     by_start, _ = tt.evaluate_hands(args, None, ["allegro"], 4, ["allegro"])
     assert calls == [("allegro", "forced_lift", 0.2)]
     assert by_start["own"] == by_start["official"] == {"forced_lift": {"success": {"allegro": 0.5},
                                                                       "fall": {"allegro": 0.25}}}
     calls.clear()
-    tt.evaluate_hands(tt.parse_args([*ARGS, "--eval-rules", "forced_lift"]), None, ["allegro"], 4, ["allegro"])
+    tt.evaluate_hands(parse_args([*ARGS, "--eval-rules", "forced_lift"]), None, ["allegro"], 4, ["allegro"])
     assert calls == [("allegro", "forced_lift", 0.0), ("allegro", "forced_lift", 0.2)]
 
 

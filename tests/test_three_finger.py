@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import command
 from synthetic_hand import THREE_FINGER, THREE_FINGER_SLOT, registry_with_three_finger_hand
 
 from crossdex.envs import GraspEnv, load_env_cfg
 from crossdex.hands import load_hand, registry
 from crossdex.hands.slots import LABEL_WIDTH
-from crossdex.retarget import cli
 from crossdex.retarget.network import find_retarget_net, load_retarget_net
 from crossdex.scene.builder import build_scene_spec
 
@@ -33,7 +33,7 @@ def three_finger(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(registry, "HANDS_DIR", registry_with_three_finger_hand(root))
         mp.setenv("CROSSDEX_CACHE", str(root / "cache"))
-        assert cli.main(["--hand", THREE_FINGER, "--samples", "200", "--epochs", "3", "--no-result"]) == 0
+        assert command("retarget")(["--hand", THREE_FINGER, "--samples", "200", "--epochs", "3", "--no-result"]) == 0
         yield root
 
 
@@ -74,14 +74,13 @@ def test_a_batch_of_three_four_and_five_fingers_steps_with_one_observation_width
 
 def test_a_checkpoint_trained_without_it_is_evaluated_on_it_zero_shot(three_finger, tmp_path):
     from crossdex.rl.config import load_train_cfg
-    from crossdex.rl.eval_cli import main as eval_main
     from crossdex.rl.runner import CrossDexRunner
 
     env = _env(["allegro", "inspire"])
     runner = CrossDexRunner(env, load_train_cfg(env.num_envs), log_dir=None, device="cpu")
     runner.save(str(tmp_path / "model_0.pt"))
     env.close()
-    out = eval_main(["--ckpt", str(tmp_path / "model_0.pt"), "--hands", THREE_FINGER, "--envs-per-hand", "4",
+    out = command("eval")(["--ckpt", str(tmp_path / "model_0.pt"), "--hands", THREE_FINGER, "--envs-per-hand", "4",
                      "--episodes", "4", "--device", "cpu", "--results-dir", str(tmp_path)])
     m = out["metrics"]
     assert set(m["success"]) == {THREE_FINGER} and 0.0 <= m["success"][THREE_FINGER] <= 1.0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import copy
 import dataclasses
 import numbers
@@ -113,17 +112,6 @@ def override(obj: T, **changes: Any) -> T:
         if key not in names:
             raise ConfigError(f"unknown key {key!r}; valid keys: {', '.join(sorted(names))}")
     return dataclasses.replace(obj, **changes)  # type: ignore[type-var]
-
-
-def positive_int(text: str) -> int:
-    """An argparse ``type`` for counts that must be at least 1 (iterations, envs, episodes, save intervals)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of at least 1")
-    return value
 
 
 def parse_overrides(items: list[str], flag: str) -> dict[str, Any]:

@@ -37,16 +37,16 @@ print(','.join(h for h in resolve_hands('all') if not net_paths(h, int(sys.argv[
 for net in $(for o in ${OBJECTIVES:-dexpilot}; do echo 9:$o; done; for k in ${KS:-}; do echo $k:dexpilot; done); do
   k=${net%%:*} objective=${net#*:}; hands=$(missing_nets $k $objective)
   if [ -n "$hands" ]; then
-    $py -m crossdex.retarget.cli --hand "$hands" --k $k --objective $objective --samples 10000 --workers 2 --no-result
+    $py -m crossdex.cli retarget --hand "$hands" --k $k --objective $objective --samples 10000 --workers 2 --no-result
   fi
 done
-$py tools/build_objects.py --objects "$(echo $objs | tr ' ' ,)" --jobs 1 --out "$(mktemp -d)"
+$py -m crossdex.cli objects --objects "$(echo $objs | tr ' ' ,)" --jobs 1 --out "$(mktemp -d)"
 for o in $start_objs; do
   if $py -c "import sys; from crossdex.hands import resolve_hands; from crossdex.envs.start_states import \
 start_states_path; sys.exit(any(not start_states_path(sys.argv[1], h).exists() for h in resolve_hands('train')))" "$o"
   then continue; fi
   capture_var=CAPTURE_$(echo "$o" | tr -c 'A-Za-z0-9\n' _); capture=(${!capture_var:-})
-  $py tools/capture_start_states.py --object "$o" --hands train --copies 4 --rounds 3 \
+  $py -m crossdex.cli start-states --object "$o" --hands train --copies 4 --rounds 3 \
     --stages reach,approach,pregrasp,grasp --device cpu "${capture[@]}"
 done
 
@@ -70,7 +70,7 @@ for net in "$cache"/retarget/*/net-*.pt; do  # k = 9 and the k of KS, but not th
   [ "$k" = 9 ] || [[ " ${KS:-} " == *" $k "* ]] || continue
   mkdir -p $d/cache/retarget/$hand && cp "$net" "${net%.pt}.json" $d/cache/retarget/$hand/
 done
-for o in $start_objs; do  # captured grasps (tools/capture_start_states.py) for start_state_fraction
+for o in $start_objs; do  # captured grasps (crossdex start-states) for start_state_fraction
   [ -d "$cache/start_states/$o" ] || continue
   mkdir -p $d/cache/start_states && cp -r "$cache/start_states/$o" $d/cache/start_states/
 done

@@ -2,10 +2,10 @@
 # One job on the node, from a tree root, after tools/offline/unpack.sh; tools/offline/start.sh starts these in the
 # background. Its outputs go to JOB_DIR (default $NODE_DIR/jobs/<name>), its run folder to $NODE_DIR/runs/<name>.
 # usage: [HARD=s] [ENVS=n] [TAG=name] [CKPT_IN=model_N.pt] [SAVE=n] [SLIM=1] bash tools/offline/job.sh teacher OBJ
-#          MINUTES [fresh|resume] [EVAL_HANDS] [train_teacher args]
-#        [HARD=s] bash tools/offline/job.sh eval NAME CKPT RULES [eval_cli args]
-#        [HARD=s] [ENVS=n] bash tools/offline/job.sh distill NAME OBJS [train_student args]
-#        [HARD=s] [ENVS=n] [PRETRAINED=0] bash tools/offline/job.sh finetune NAME HAND OBJ [finetune args]
+#          MINUTES [fresh|resume] [EVAL_HANDS] [crossdex teacher args]
+#        [HARD=s] bash tools/offline/job.sh eval NAME CKPT RULES [crossdex eval args]
+#        [HARD=s] [ENVS=n] bash tools/offline/job.sh distill NAME OBJS [crossdex distill args]
+#        [HARD=s] [ENVS=n] [PRETRAINED=0] bash tools/offline/job.sh finetune NAME HAND OBJ [crossdex finetune args]
 #        bash tools/offline/job.sh bench|bench-student|check [bench_env|bench_student|check_step_graph args]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); results,
 # events and log in JOB_DIR/run-OBJ[-TAG].tgz, the newest checkpoint beside it (SLIM=1: the weights without the
@@ -59,7 +59,7 @@ if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-
   NAME=$1; CK=$2; RULES=$3; shift 3; RES_DIR=$node/results/$NAME; mkdir -p $RES_DIR
   failed=0
   for rule in ${RULES//,/ }; do
-    timeout ${HARD:-0} python3 -m crossdex.rl.eval_cli --ckpt $CK --results-dir $RES_DIR --success-rule $rule \
+    timeout ${HARD:-0} python3 -m crossdex.rl.checkpoint_eval --ckpt $CK --results-dir $RES_DIR --success-rule $rule \
       "$@" > $logs/eval-$NAME-$rule.log 2>&1
     rc=$?; [ $failed = 0 ] && failed=$rc
     echo "[$NAME] eval $rule rc=$rc"; grep -E "Error|success|result" $logs/eval-$NAME-$rule.log | tail -4
@@ -73,7 +73,7 @@ if [ "$mode" = distill ]; then  # a student of the teachers of OBJS (comma-separ
   for o in ${OBJS//,/ }; do ck=$(teacher_of $o); [ -n "$ck" ] && echo "  $o: $ck" >> $experts; done
   grep -q "^  " $experts || echo "experts: {}" > $experts
   start=$(date +%s); LOG=$logs/train-$NAME-$start.log
-  timeout ${HARD:-0} python3 -m crossdex.rl.train_student --objects $OBJS --envs ${ENVS:-8192} --iters 100000 \
+  timeout ${HARD:-0} python3 -m crossdex.cli distill --objects $OBJS --envs ${ENVS:-8192} --iters 100000 \
     --run-dir $RUN --results-dir $RES_DIR --experts $experts --teacher-runs $node/runs "$@" > $LOG 2>&1
   rc=$?
   echo "[$NAME] distill rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|result" $LOG | tail -8
@@ -85,7 +85,7 @@ if [ "$mode" = finetune ]; then  # HAND from OBJ's teacher (PRETRAINED=0: from s
   ck=$(teacher_of $OBJ); [ -n "$ck" ] || { echo "[$NAME] no teacher of $OBJ" >&2; exit 1; }
   from=(--from $ck); [ "${PRETRAINED:-1}" = 0 ] && from+=(--method no_pretrain)  # its env settings, not its weights
   start=$(date +%s); LOG=$logs/train-$NAME-$start.log
-  timeout ${HARD:-0} python3 -m crossdex.rl.finetune --hand $HAND "${from[@]}" --envs ${ENVS:-8192} \
+  timeout ${HARD:-0} python3 -m crossdex.cli finetune --hand $HAND "${from[@]}" --envs ${ENVS:-8192} \
     --iters 100000 --run-dir $RUN --results-dir $RES_DIR "$@" > $LOG 2>&1
   rc=$?
   echo "[$NAME] finetune rc=$rc wall=$(( $(date +%s) - start )) s"; grep -E "Error|Traceback|success|KL|result" $LOG | tail -8
@@ -99,7 +99,7 @@ export WARP_CACHE_PATH=$node/kernels${TAG:+-$TAG}
 flags=(); [ "$RES" = resume ] && flags+=(--resume)
 if [ -n "${CKPT_IN:-}" ]; then cp "$CKPT_IN" $RUN/; fi  # a checkpoint brought in to resume from
 start=$(date +%s); LOG=$logs/train-$NAME-$start.log
-timeout ${HARD:-0} python3 -m crossdex.rl.train_teacher --object $OBJ --envs ${ENVS:-8192} --iters 100000 \
+timeout ${HARD:-0} python3 -m crossdex.cli teacher --object $OBJ --envs ${ENVS:-8192} --iters 100000 \
   --time-limit $MIN --save-interval ${SAVE:-50} --run-dir $RUN --results-dir $RES_DIR --eval-hands $EH "${flags[@]}" \
   "$@" > $LOG 2>&1
 rc=$?

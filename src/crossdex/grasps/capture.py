@@ -1,21 +1,25 @@
 """Start states captured from the scripted grasp (the banks the env reads: :mod:`crossdex.envs.start_states`).
 
-``tools/capture_start_states.py`` runs :mod:`crossdex.grasps.scripted` with the env's reset noise and keeps, per hand,
-the states at each capture stage (:data:`STAGES`) in which the fingertips and the palm are near the object as the
-stage asks and it still rests on the table ("grasp": the end of the closing phase; "pregrasp" adds the states before
-the closing, so the policy also practises closing the hand; "approach" and "reach" add states on the arm's way there,
-a reverse curriculum from the grasp back towards the rest pose).
+:func:`capture_start_states` (``crossdex start-states``) runs :mod:`crossdex.grasps.scripted` with the env's reset
+noise and keeps, per hand, the states at each capture stage (:data:`STAGES`) in which the fingertips and the palm
+are near the object as the stage asks and it still rests on the table ("grasp": the end of the closing phase;
+"pregrasp" adds the states before the closing, so the policy also practises closing the hand; "approach" and
+"reach" add states on the arm's way there, a reverse curriculum from the grasp back towards the rest pose).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+import time
+from dataclasses import dataclass, fields, replace
 
 import torch
 
+from crossdex.envs import load_env_cfg
 from crossdex.envs.grasp_env import GraspEnv
-from crossdex.envs.start_states import STAGE_NAMES, StartStates, check_stages
-from crossdex.grasps.scripted import GraspScript, scripted_actions
+from crossdex.envs.start_states import (STAGE_NAMES, StartStates, bank_inputs, check_stages, save_start_states,
+                                        start_states_path)
+from crossdex.grasps.scripted import GraspScript, approach_script, scripted_actions
+from crossdex.scene.config import SceneCfg
 
 
 @dataclass(frozen=True)
@@ -97,3 +101,31 @@ def _keep_near_states(env: GraspEnv, alive: torch.Tensor, name: str, rest: float
                         "actions": env.actions[sl][local], "mount_offset": env.mount_offset[sl][local],
                         "object_xy0": env.object_xy0[sl][local],
                         "stage": torch.full((len(local),), index, dtype=torch.int64, device=local.device)})
+
+
+def capture_start_states(obj: str, hands: list[str], scene: SceneCfg, set_backs: tuple[float, ...] = (0.02, 0.04, 0.06),
+                         copies: int = 8, rounds: int = 1, stages: tuple[str, ...] = ("grasp",),
+                         approach: str = "top", hand_pose: str = "power", device: str = "cpu",
+                         allow_standin_retarget: bool = False) -> dict[str, int]:
+    """Capture ``obj``'s start states of each hand (``copies`` envs per set-back and hand, ``rounds`` times, with
+    the env's reset noise) and save each hand's bank (``start_states_path``); returns the states kept per hand."""
+    t0 = time.time()
+    env_set_backs = set_backs * copies
+    script = approach_script(approach, hand_pose)
+    cfg = load_env_cfg(num_envs=len(env_set_backs) * len(hands), hands=hands, objects=[obj], device=device,
+                       allow_standin_retarget=allow_standin_retarget)
+    # the side script's stages come after the training episodes' 300 steps: a capture episode lasts long enough
+    env = GraspEnv(replace(cfg, episode_length=max(cfg.episode_length, capture_steps(script, stages))), scene=scene)
+    inputs = {hand: bank_inputs(obj, hand) for hand in hands}  # read before capturing: what it is made from
+    states = capture_grasp_states(env, env_set_backs, script, rounds=rounds, stages=stages)
+    kept = {}
+    for hand, s in zip(hands, states):
+        kept[hand] = len(s)
+        tried = len(env_set_backs) * rounds * len(stages)
+        if len(s):
+            path = save_start_states(s, start_states_path(obj, hand), inputs[hand])
+            print(f"{hand:>8}: kept {len(s)} of {tried} grasps -> {path}")
+        else:
+            print(f"{hand:>8}: kept none of {tried} grasps (nothing written)")
+    print(f"{time.time() - t0:.0f} s")
+    return kept

@@ -8,13 +8,12 @@ by the env's set-back plus the hand's own ``grasp_set_back``, cfg/hands/).
 fingers horizontal, at the height of its centre of mass, reached along straight Cartesian paths (dense IK points)
 over the object and down behind it, since a joint-space move from the rest pose sweeps the hand through it. The hand
 goes from GRAB's first eigengrasp at its minimum (open) to its maximum (power grasp) through the hand's retarget
-network. Each env of a hand tries one set-back. Used by the tests (a box) and by ``tools/scripted_grasp.py`` (any
+network. Each env of a hand tries one set-back. Used by the tests (a box) and by ``crossdex grasp-check`` (any
 object, to check that a task is physically possible for a hand before training on it).
 """
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from typing import Any
@@ -26,7 +25,7 @@ import torch
 from crossdex.config import parse_overrides
 from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import GraspEnv
-from crossdex.errors import CrossDexError
+from crossdex.errors import ConfigError
 from crossdex.grasps.contacts import object_contacts
 from crossdex.hands import HandCfg, resolve_hands
 from crossdex.human.eigengrasp import Eigengrasp
@@ -125,54 +124,20 @@ def lift_script(env: GraspEnv, approach: str = "top", hand_pose: str = "power", 
     return replace(base, plan=base.plan[:-1] + ((*base.plan[-1][:3], hold_steps),))
 
 
-def set_back_list(text: str) -> tuple[float, ...]:
-    """``--set-backs``: comma-separated distances in metres."""
-    try:
-        return tuple(float(s) for s in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: give comma-separated distances in m, e.g. 0.02,0.04") from None
-
-
-def add_grasp_cli_args(p: argparse.ArgumentParser, copies: int) -> None:
-    """The options of the tools that run this script (``tools/scripted_grasp.py``, ``tools/capture_start_states.py``):
-    object, hands, set-backs, envs per set-back (default ``copies``), device, scene overrides, stand-in nets."""
-    p.add_argument("--object", default="025_mug")
-    p.add_argument("--hands", default="train",
-                   help="'train' (the registry's training hands), 'test', 'all' or comma-separated names")
-    p.add_argument("--set-backs", type=set_back_list, default=(0.02, 0.04, 0.06),
-                   help="palm behind the centre along the finger axis (m), comma-separated")
-    p.add_argument("--copies", type=int, default=copies, help="envs per set-back and hand, each with its own noise")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
-    p.add_argument("--allow-standin-retarget", action="store_true", help="no trained retarget nets (tests)")
-    p.add_argument("--approach", choices=APPROACHES, default="top",
-                   help="top: palm down over the object; side: palm towards it from the arm's side, fingers "
-                        "horizontal (tall objects)")
-    p.add_argument("--hand-pose", choices=HAND_POSES, default="power",
-                   help="power: GRAB's first eigengrasp, open to closed; pinch (top only): the mean pose to a "
-                        "thumb-index pinch placed at the object (thin objects)")
-
-
-def grasp_cli_inputs(p: argparse.ArgumentParser, args: argparse.Namespace
-                     ) -> tuple[list[str], dict[str, Any], SceneCfg]:
-    """The hands, scene overrides and scene of :func:`add_grasp_cli_args`'s options, checked (object, hands, scene
-    keys, ``--copies``, a pinch from the top only); bad input ends the tool with one usage line (exit status 2)."""
-    try:
-        hands = resolve_hands(args.hands)
-        scene_overrides = parse_overrides(args.scene, "--scene")
-        scene = load_scene_cfg(**scene_overrides)
-        if args.object != "box":
-            resolve_objects([args.object])
-    except CrossDexError as exc:
-        p.error(str(exc))
-    try:
-        approach_script(args.approach, args.hand_pose)  # GraspScript refuses a pinch from the side
-    except ValueError as exc:
-        p.error(str(exc))
-    if args.copies < 1:
-        p.error(f"--copies {args.copies} must be at least 1")
-    return hands, scene_overrides, scene
+def grasp_inputs(obj: str, hands: str, scene_items: list[str], approach: str, hand_pose: str, copies: int
+                 ) -> tuple[list[str], dict[str, Any], SceneCfg]:
+    """The hands, scene overrides and scene of a scripted-grasp run (``crossdex grasp-check``, ``crossdex
+    start-states``), checked: object, hands, scene keys (``--scene KEY=VALUE`` items), ``copies`` and a pinch from
+    the top only; bad input raises :class:`CrossDexError` (or ValueError, for a pinch from the side)."""
+    resolved = resolve_hands(hands)
+    scene_overrides = parse_overrides(scene_items, "--scene")
+    scene = load_scene_cfg(**scene_overrides)
+    if obj != "box":
+        resolve_objects([obj])
+    approach_script(approach, hand_pose)  # GraspScript refuses a pinch from the side
+    if copies < 1:
+        raise ConfigError(f"--copies {copies} must be at least 1")
+    return resolved, scene_overrides, scene
 
 
 ArmPath = list[list[torch.Tensor]]  # per waypoint, the arm joint positions that lead to it (the last one: it)

@@ -1,7 +1,7 @@
 """URDF sanity report of a hand: masses, inertias and centres of mass against each link's geometry, joint limits
 and mimic couplings.
 
-    python -m crossdex.hands.check [HAND|all ...]
+    crossdex hand-check [HAND|all ...]
 
 Checked in both URDFs of a hand (``urdf``: arm + hand, simulated; ``hand_urdf``: retargeting):
 
@@ -15,15 +15,13 @@ Checked in both URDFs of a hand (``urdf``: arm + hand, simulated; ``hand_urdf``:
 
 :func:`warn_hand` emits one :class:`UrdfWarning` per hand that names the hand and its findings (file, link or joint,
 value), once per process, when the hand's scene is first built (``crossdex.scene.builder.build_scene_spec``); the
-hand still loads. The CLI prints the whole report (exit status 0, findings or not; 2 for an unknown hand).
+hand still loads. ``crossdex hand-check`` prints the whole report (:func:`format_report`).
 """
 
 from __future__ import annotations
 
-import argparse
 import functools
 import math
-import sys
 import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -32,7 +30,6 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from crossdex.errors import CrossDexError
 from crossdex.hands.registry import HandCfg, load_hand, resolve_hands
 from crossdex.paths import asset_root
 from crossdex.scene.urdf import parse_urdf
@@ -249,7 +246,7 @@ def warn_urdfs(hand: str, *files: str) -> tuple[Finding, ...]:
         shown = "; ".join(f.line() for f in findings[:WARN_SHOWN])
         more = f"; and {len(findings) - WARN_SHOWN} more" if len(findings) > WARN_SHOWN else ""
         warnings.warn(f"hand {hand}: {len(findings)} implausible URDF value{'s' * (len(findings) > 1)} "
-                      f"(`python -m crossdex.hands.check {hand}` lists them): {shown}{more}", UrdfWarning,
+                      f"(`crossdex hand-check {hand}` lists them): {shown}{more}", UrdfWarning,
                       stacklevel=4)
     return findings
 
@@ -263,19 +260,8 @@ def format_report(hand: str, reports: list[UrdfReport]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m crossdex.hands.check", description=__doc__.splitlines()[0])
-    p.add_argument("hands", nargs="*", default=["all"], help="hand names, train, test or all (default)")
-    args = p.parse_args(argv)
-    try:
-        hands = list(dict.fromkeys(h for spec in args.hands for h in resolve_hands(spec)))
-        reports = {hand: hand_report(hand) for hand in hands}
-    except CrossDexError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print("\n".join(format_report(hand, r) for hand, r in reports.items()))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def hands_report(specs: list[str]) -> str:
+    """The whole report of the hands ``specs`` name (names, train, test or all; each hand once)."""
+    hands = list(dict.fromkeys(h for spec in specs for h in resolve_hands(spec)))
+    reports = {hand: hand_report(hand) for hand in hands}
+    return "\n".join(format_report(hand, r) for hand, r in reports.items())

@@ -1,6 +1,6 @@
 """A new hand made from a registered one by removing fingers: its two URDFs and its YAML.
 
-    python -m crossdex.hands.derive --from allegro --drop ring --name allegro3 --label-slot 6
+    crossdex derive-hand --from allegro --drop ring --name allegro3 --label-slot 6
 
 Each dropped finger loses every link and joint below the last link it shares with the kept fingers and the palm;
 the actuated and coupled joints, fingertip links and ``fingers`` of the YAML lose theirs; everything else (mount,
@@ -11,7 +11,6 @@ rewritten relative to them, the YAML to the registry folder (``--out``, default 
 
 from __future__ import annotations
 
-import argparse
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -19,11 +18,10 @@ from pathlib import Path
 
 import yaml
 
-from crossdex.errors import ConfigError, run_command
+from crossdex.errors import ConfigError
 from crossdex.hands import registry
 from crossdex.hands.registry import HandCfg, load_hand
-from crossdex.hands.slots import FINGER_ORDER
-from crossdex.paths import asset_root, repo_relative
+from crossdex.paths import asset_root
 from crossdex.scene.urdf import parse_urdf
 
 
@@ -115,29 +113,7 @@ def derive_hand(source: str, drop: Sequence[str], name: str, label_slot: int, ro
     }
     yaml_path = (registry.HANDS_DIR if out is None else Path(out)) / f"{name}.yaml"
     yaml_path.parent.mkdir(parents=True, exist_ok=True)
-    header = f"# {source} without its {', '.join(drop)} finger(s), written by python -m crossdex.hands.derive\n"
+    header = f"# {source} without its {', '.join(drop)} finger(s), written by crossdex derive-hand\n"
     yaml_path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
     registry._load_hand(yaml_path.resolve())  # the registry's own checks, on what was written
     return yaml_path
-
-
-def main(argv: list[str] | None = None) -> Path:
-    p = argparse.ArgumentParser(prog="python -m crossdex.hands.derive", description=__doc__.splitlines()[0])
-    p.add_argument("--from", dest="source", required=True, help="a registered hand")
-    p.add_argument("--drop", required=True, help=f"comma-separated fingers to remove ({', '.join(FINGER_ORDER[1:])})")
-    p.add_argument("--name", required=True, help="the new hand's name")
-    p.add_argument("--label-slot", type=int, required=True, help="its slot of the hand label (crossdex.hands.slots)")
-    p.add_argument("--split", choices=registry.SPLITS, default="test")
-    p.add_argument("--robots", type=Path, default=None, help="folder for urdf/ and hands/ (default: the asset pack's)")
-    p.add_argument("--out", type=Path, default=None, help="folder for the YAML (default: the registry folder)")
-    args = p.parse_args(argv)
-    drop = [f.strip() for f in args.drop.split(",") if f.strip()]
-    path = derive_hand(args.source, drop, args.name, args.label_slot, args.robots, args.out, args.split)
-    hand = registry._load_hand(path.resolve())
-    print(f"wrote {repo_relative(path)}: {len(hand.fingertip_links)} fingers ({', '.join(hand.fingers)}), "
-          f"{hand.num_actuated} actuated joints, label slot {hand.label_slot}; URDFs {hand.urdf}, {hand.hand_urdf}")
-    return path
-
-
-if __name__ == "__main__":
-    run_command(main)

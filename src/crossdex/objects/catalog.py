@@ -89,7 +89,7 @@ class PointsCfg:
 class ObjectsCfg:
     """``cfg/objects.yaml``."""
 
-    objects: str = "all"  # default set built by tools/build_objects.py
+    objects: str = "all"  # default set built by crossdex objects
     decompose: DecomposeCfg = field(default_factory=DecomposeCfg)
     mass: MassCfg = field(default_factory=MassCfg)
     mjcf: MjcfCfg = field(default_factory=MjcfCfg)

@@ -1,6 +1,6 @@
 """The scripted-grasp table of ``make tables``: can each hand lift each object at all, under which scene?
 
-``tools/scripted_grasp.py`` results (``scripted_grasp`` kind), one row per object and script setup (approach, hand
+``crossdex grasp-check`` results (``scripted_grasp`` kind), one row per object and script setup (approach, hand
 pose, palm heights, set-backs, action noise, scene overrides), the newest file of each setup (an older one of the
 same setup ran older code); per hand, how many of its episodes passed the env's success test.
 """
@@ -14,7 +14,7 @@ from typing import Any
 from crossdex.reports.tables import DASH, Result, Table, group_by, paper_order
 
 KIND = "scripted_grasp"
-NOTE = ("`tools/scripted_grasp.py`: IK waypoints for the arm, the hand closed through its retarget network, no reset "
+NOTE = ("`crossdex grasp-check`: IK waypoints for the arm, the hand closed through its retarget network, no reset "
         "noise unless the row says so, one episode per set-back (and per copy); a cell is the episodes that passed "
         "the env's success test over those run. The newest file of each setup; scene: the overrides of cfg/scene.yaml "
         "(\"default\": none; the defaults are those of the run's commit: friction rose from 1.0 to 2.0 on 2026-12-15, "

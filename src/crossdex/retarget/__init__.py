@@ -5,8 +5,8 @@ See ``docs/retargeting.md``. Main entry points:
 * :class:`RetargetOptimizer` (``optimizer.py``): poses or fingertip targets -> joints (offline labels);
 * :func:`load_retarget_net` (``network.py``): the trained ``RetargetNet`` used by the environments, built here
   (the build cache) or shipped (``models/retarget``); :func:`find_retarget_net` says which file and why;
-* ``python -m crossdex.retarget.cli --hand <hand>``: label + train (``make retarget HAND=...``); ``--publish``
-  ships the cache's nets in ``models/retarget`` (``publish.py``).
+* :func:`train_nets` (``training.py``, ``crossdex retarget --hand <hand>``, ``make retarget HAND=...``): label +
+  train; ``--publish`` ships the cache's nets in ``models/retarget`` (``publish.py``).
 """
 
 from crossdex.retarget.frames import (

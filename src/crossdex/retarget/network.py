@@ -7,7 +7,7 @@ simulator drives the actuated joints (the coupled ones follow by their equality 
 Trained with MSE and Adam (lr 1e-3, batch 256, 200 epochs), keeping the best validation epoch.
 
 Files: ``cache_dir("retarget", hand)/net-k<k>-<objective>.pt`` (``state_dict``) and ``.json`` (card), written by
-``crossdex.retarget.cli``; the repository ships nets in ``models/retarget/<hand>/`` (``--publish``). Every card
+``crossdex retarget``; the repository ships nets in ``models/retarget/<hand>/`` (``--publish``). Every card
 records the sha256 of the net's inputs (:func:`crossdex.retarget.inputs.net_inputs`: the hand's YAML, its URDFs,
 the eigengrasp file, k and the objective); :func:`find_retarget_net` picks the file :func:`load_retarget_net`
 reads: the locally built net, else the shipped one, and never one whose card records other (or no) inputs.
@@ -58,7 +58,7 @@ class RetargetNet(nn.Module):
 
 
 def net_paths(hand: str, k: int = 9, objective: str = "dexpilot") -> tuple[Path, Path]:
-    """(weights, card) paths of a network built here: the build cache, where ``crossdex.retarget.cli`` writes."""
+    """(weights, card) paths of a network built here: the build cache, where ``crossdex retarget`` writes."""
     d = cache_dir("retarget", hand)
     return d / f"net-k{k}-{objective}.pt", d / f"net-k{k}-{objective}.json"
 
@@ -134,7 +134,7 @@ def rebuild_hint(hands: list[str], k: int = 9, objective: str = "dexpilot", publ
     """How to build the networks of ``hands`` (and, ``publish``, to ship them again), with a rough time."""
     names = ",".join(hands)
     opts = "" if (k, objective) == (9, "dexpilot") else f" --k {k} --objective {objective}"
-    cli = f"python -m crossdex.retarget.cli --hand {names}{opts}"
+    cli = f"crossdex retarget --hand {names}{opts}"
     total = f", {2 * len(hands)}-{3 * len(hands)} min in all" if len(hands) > 1 else ""
     hint = (f"build {'it' if len(hands) == 1 else 'them'} with `{f'make retarget HAND={names}' if not opts else cli}` "
             f"(50,000 labels per hand) or, in about 2-3 min per hand on 2 CPU cores{total}, "

@@ -1,4 +1,4 @@
-"""Ship trained retarget networks with the repository (``python -m crossdex.retarget.cli --publish --hand all``).
+"""Ship trained retarget networks with the repository (``crossdex retarget --publish --hand all``).
 
 :func:`publish` copies the build cache's nets (``net_paths``) to ``models/retarget/<hand>/`` with their cards, each
 card carrying the fingerprint of the inputs the net was built from (``inputs``, ``inputs_sha256``), and enters them

@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import argparse
 import copy
 import functools
 from collections.abc import Mapping
@@ -144,21 +143,11 @@ def ablation_values(settings: Mapping[str, Any]) -> dict[str, str]:
     return out
 
 
-def add_method_args(parser: argparse.ArgumentParser) -> None:
-    """``--method`` and one flag per ablation knob (``--objective``, ``--k``, ``--mount-randomization``, ...)."""
-    parser.add_argument("--method", default=None, choices=method_names(),
-                        help="paper method (cfg/baselines.yaml): sets the action space and observation flags")
-    for name in ablation_names():
-        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None, choices=ablation_choices(name),
-                            help=f"ablation: {name} (default: the method's / cfg/env.yaml's)")
-
-
-def overrides_from_args(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
-    """(method, env overrides) from :func:`add_method_args` flags; an old ``--action-mode raw`` means MT-Raw-A."""
-    action_mode = getattr(args, "action_mode", None)
-    method = args.method or ("mt_raw_a" if action_mode == "raw" else "crossdex")
-    if args.method and action_mode == "raw" and method_overrides(method)["action_mode"] != "raw":
-        raise ConfigError(f"--action-mode raw contradicts --method {method} (eigengrasp actions); drop one")
-    ablations = {n: getattr(args, n) for n in ablation_names() if getattr(args, n, None) is not None}
-    return method, env_overrides(method, **ablations)
-
+def method_env_overrides(method: str | None = None, action_mode: str | None = None,
+                         ablations: Mapping[str, object] | None = None) -> tuple[str, dict[str, Any]]:
+    """(method, env overrides) of a run's ``--method``, ablation settings and ``--action-mode``: no method is
+    ``crossdex``, or with the old ``action_mode="raw"`` MT-Raw-A (which contradicts an eigengrasp method)."""
+    name = method or ("mt_raw_a" if action_mode == "raw" else "crossdex")
+    if method and action_mode == "raw" and method_overrides(name)["action_mode"] != "raw":
+        raise ConfigError(f"--action-mode raw contradicts --method {name} (eigengrasp actions); drop one")
+    return name, env_overrides(name, **(ablations or {}))

@@ -3,7 +3,6 @@ the other episodes ended (the object fell off the table, or time ran out)."""
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import math
 import time
@@ -12,7 +11,6 @@ from typing import Callable
 
 import torch
 
-from crossdex.config import positive_int
 from crossdex.envs import GraspEnv
 from crossdex.envs.config import check_success_rule, start_settings
 from crossdex.errors import ConfigError, CrossDexError
@@ -22,14 +20,6 @@ Policy = Callable[[object], torch.Tensor]  # observations (TensorDict) -> action
 
 FULL_EPISODES = 512  # episodes per hand of an evaluation on CUDA (the default)
 PROGRESS_SECONDS = 10.0  # at most one progress line of an evaluation this often
-
-
-def add_episodes_argument(parser: argparse.ArgumentParser, option: str = "--eval-episodes",
-                          what: str = "episodes per hand") -> None:
-    """The episode count of an evaluation (``None`` unless given: :func:`evaluation_episodes` picks it)."""
-    parser.add_argument(option, type=positive_int, default=None,
-                        help=f"{what} (default: {FULL_EPISODES} on CUDA; on the CPU max(16, 2 x the envs per "
-                             f"hand), at most {FULL_EPISODES})")
 
 
 def evaluation_episodes(episodes: int | None, device: str, envs_per_hand: int) -> int:
@@ -44,14 +34,6 @@ def evaluation_episodes(episodes: int | None, device: str, envs_per_hand: int) -
 
 def _progress(label: str, counted: int, total: int, elapsed: float) -> None:
     print(f"{label} {progress_line(counted, total, elapsed, 'episodes')}", flush=True)
-
-
-def add_eval_rules_argument(parser: argparse.ArgumentParser, default: str = "consecutive") -> None:
-    """``--eval-rules``: the success rules of a final evaluation (read by :func:`parse_eval_rules`)."""
-    parser.add_argument("--eval-rules", default=default,
-                        help="success rules of the final evaluation, comma-separated (GraspEnvCfg.success_rule: "
-                             "consecutive, cumulative, forced_lift); the first gives metrics.success, every rule is "
-                             "kept in metrics.by_success_rule")
 
 
 def _checked_list(text: str, option: str, what: str, check: Callable[[str], object]) -> list[str]:

@@ -1,51 +1,45 @@
-"""Finetune a pretrained policy on one (unseen) hand: PPO + beta * KL(pi || pi0) (``make finetune HAND=leap``).
-
-    python -m crossdex.rl.finetune --hand leap --from runs/teacher/025_mug/model_999.pt [--object 025_mug]
-        [--method crossdex|mt_raw_a|...|no_pretrain] [--kl-coef 0.1] [--iters 500] [--envs 8192] [--resume]
+"""Finetune a pretrained policy on one (unseen) hand: PPO + beta * KL(pi || pi0) (``crossdex finetune``,
+``make finetune HAND=leap``).
 
 The env (action space, observation flags, k, retarget objective) is the one the checkpoint was trained with; the
-hand is ``--hand``. ``--method`` names the pretraining method and is checked against the checkpoint (default:
-inferred from it); ``no_pretrain`` trains the same env from a random initialisation with beta = 0 (``--from``
+hand is the run's. The method names the pretraining method and is checked against the checkpoint (default:
+inferred from it); ``no_pretrain`` trains the same env from a random initialisation with beta = 0 (the checkpoint
 then only supplies the env settings, and may be left out for CrossDex's). pi0 is a frozen copy of the pretrained
-actor (:mod:`crossdex.rl.kl_ppo`); checkpoints (atomic, ``model_<iter>.pt``) keep it, so ``--resume`` continues
-with the same anchor. A missing retarget network of the hand is trained first (``crossdex.retarget.cli``) unless
-``--allow-standin-retarget``. Ends with a deterministic 30-step-criterion evaluation and a ``finetune_eval`` JSON.
+actor (:mod:`crossdex.rl.kl_ppo`); checkpoints (atomic, ``model_<iter>.pt``) keep it, so a resumed run continues
+with the same anchor. A missing retarget network of the hand is trained first (``crossdex.retarget.training``)
+unless stand-in nets are allowed. Ends with a deterministic 30-step-criterion evaluation and a ``finetune_eval``
+JSON.
 
-``--env KEY=VALUE`` replaces settings of the pretrained env for training and evaluation (e.g. a bent-elbow
+Env overrides replace settings of the pretrained env for training and evaluation (e.g. a bent-elbow
 ``arm_rest_pose``); the result records them (``config.finetune_env_overrides``) and the checkpoints keep them. The
-run's recipe (``config.env_overrides``, the tables' recipe column) is the pretrained run's with these on top.
-
-``--start-state-fraction`` starts a share of the training resets from the hand's captured states
-and ``--eval-from-start-states`` evaluates from captured grasps (a ``grasp_start_eval`` JSON, kept out of tables):
-:mod:`crossdex.rl.start_state_args`.
+run's recipe (``config.env_overrides``, the tables' recipe column) is the pretrained run's with these on top. Start
+states: :mod:`crossdex.rl.start_state_options`.
 """
 
 from __future__ import annotations
 
-import argparse
+import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from crossdex.config import from_dict, positive_int, read_yaml
+from crossdex.config import from_dict, read_yaml
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import ConfigError, CrossDexError, run_command
+from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import load_hand
 from crossdex.paths import CFG_DIR, output_dir
 from crossdex.results import write_result
 from crossdex.rl.baselines import infer_method, method_names, method_overrides
 from crossdex.rl.checkpoint import load_checkpoint
 from crossdex.rl.config import load_train_cfg
-from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, evaluate_outcomes,
-                                  evaluation_episodes, parse_eval_rules)
-from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_infos, env_overrides_option,
-                                      inherited_overrides, saved_env_settings, with_env_overrides)
-from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
-from crossdex.rl.start_state_args import (add_start_state_args, parse_start_state_args,
-                                          result_name, start_state_config, start_state_settings)
+from crossdex.rl.evaluate import evaluate_outcomes, evaluation_episodes
+from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_infos, inherited_overrides,
+                                      saved_env_settings, with_env_overrides)
+from crossdex.rl.runner import CrossDexRunner, training_seconds
+from crossdex.rl.start_state_options import StartStateOptions
 from crossdex.rl.train_teacher import check_resumed_settings, latest_checkpoint
 
 NO_PRETRAIN = "no_pretrain"
@@ -77,44 +71,32 @@ class FinetuneRunner(CrossDexRunner):
         super().save(path, {"finetune": self.finetune_infos, **(infos or {})})
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    cfg = load_finetune_cfg()
-    p = argparse.ArgumentParser(prog="python -m crossdex.rl.finetune", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--hand", required=True, help="the hand to finetune on (e.g. leap, inspire)")
-    p.add_argument("--from", dest="from_ckpt", type=Path, default=None, help="pretrained checkpoint (model_<iter>.pt)")
-    p.add_argument("--object", default=None, help="object(s): a name, 'box', a set (ycb5) or a comma list "
-                                                  "(default: the checkpoint's)")
-    p.add_argument("--method", default=None, choices=[*method_names(), NO_PRETRAIN],
-                   help="pretraining method, checked against the checkpoint (default: inferred from it)")
-    p.add_argument("--kl-coef", type=float, default=None, help=f"beta (default cfg/finetune.yaml: {cfg.kl_coef})")
-    p.add_argument("--iters", type=positive_int, default=cfg.iterations,
-                   help="total PPO iterations (including resumed ones)")
-    p.add_argument("--envs", type=int, default=8192)
-    p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--run-dir", type=Path, default=None, help="default: runs/finetune/<hand>-<method>-<object>")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --run-dir")
-    p.add_argument("--time-limit", type=float, default=None, help="minutes of training at most")
-    add_stop_at_argument(p)
-    p.add_argument("--save-interval", type=positive_int, default=None)
-    add_episodes_argument(p, what="episodes in the final evaluation")
-    add_eval_rules_argument(p)
-    p.add_argument("--eval-envs", type=positive_int, default=None,
-                   help="envs for evaluation (default: the training env)")
-    p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
-    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/env.yaml settings that replace the pretrained policy's, e.g. arm_rest_pose=[0,0,0.8,0,0,0]")
-    add_start_state_args(p)
-    p.add_argument("--results-dir", type=Path, default=None)
-    args = p.parse_args(argv)
-    parse_start_state_args(p, args)
-    try:
-        args.eval_rules = parse_eval_rules(args.eval_rules)
-        args.env = env_overrides_option(args.env, "--hand, --object, --envs, --seed or --start-state-fraction")
-    except CrossDexError as exc:
-        p.error(str(exc))
-    return args
+@dataclass(frozen=True)
+class FinetuneSettings:
+    """One finetuning run (``crossdex finetune``'s options); ``kl_coef`` None: cfg/finetune.yaml's, ``iters`` None:
+    its ``iterations``; ``env``: overrides of the pretrained env's settings, checked."""
+
+    hand: str
+    from_ckpt: Path | None = None
+    object: str | None = None
+    method: str | None = None
+    kl_coef: float | None = None
+    iters: int | None = None
+    envs: int = 8192
+    device: str = "cpu"
+    seed: int = 0
+    run_dir: Path | None = None
+    resume: bool = False
+    time_limit: float | None = None
+    stop_at: float | None = None
+    save_interval: int | None = None
+    eval_episodes: int | None = None
+    eval_rules: tuple[str, ...] = ("consecutive",)
+    eval_envs: int | None = None
+    allow_standin_retarget: bool = False
+    env: dict[str, Any] = field(default_factory=dict)
+    start_states: StartStateOptions = StartStateOptions()
+    results_dir: Path | None = None
 
 
 def resolve_method(method: str | None, saved_env: dict | None, path: Path | None) -> str:
@@ -152,12 +134,12 @@ def resolve_objects_arg(spec: str | None, saved_env: dict | None) -> list[str]:
 
 
 def ensure_retarget_net(hand: str, settings: dict[str, Any], allow_standin: bool) -> None:
-    """Train ``hand``'s retarget network (``crossdex.retarget.cli``) if eigengrasp actions need it and none is usable
-    (none built here, none shipped in models/retarget, or only ones built from other inputs)."""
+    """Train ``hand``'s retarget network (``crossdex.retarget.training``) if eigengrasp actions need it and none is
+    usable (none built here, none shipped in models/retarget, or only ones built from other inputs)."""
     if allow_standin or settings.get("action_mode", "eigengrasp") != "eigengrasp":
         return
-    from crossdex.retarget import cli as retarget_cli
     from crossdex.retarget.network import find_retarget_net
+    from crossdex.retarget.training import RetargetSettings, train_nets
 
     defaults = load_env_cfg()
     k = int(settings.get("num_eigengrasps", defaults.num_eigengrasps))
@@ -166,7 +148,12 @@ def ensure_retarget_net(hand: str, settings: dict[str, Any], allow_standin: bool
     if choice.weights is not None:
         return
     print(f"no usable retarget network for {hand} (k={k}, {objective}: {choice.reason}): training it first", flush=True)
-    rc = retarget_cli.main(["--hand", hand, "--k", str(k), "--objective", objective])
+    try:
+        train_nets(RetargetSettings(hand=hand, k=k, objective=objective))
+        rc = 0
+    except CrossDexError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        rc = 2
     if rc != 0 or find_retarget_net(hand, k, objective).weights is None:
         raise CrossDexError(f"training the retarget network of {hand} failed (exit {rc}); "
                             f"run `make retarget HAND={hand}` and see its output")
@@ -224,97 +211,97 @@ class Plan:
         return self.method != NO_PRETRAIN
 
 
-def plan(args: argparse.Namespace, fcfg: FinetuneCfg) -> Plan:
-    load_hand(args.hand)  # an unknown hand fails before anything is loaded
-    pre = load_checkpoint(args.from_ckpt, map_location=args.device) if args.from_ckpt else None
-    saved_env = checkpoint_env(pre, args.from_ckpt) if pre is not None else None
-    method = resolve_method(args.method, saved_env, args.from_ckpt)
-    if method == NO_PRETRAIN and args.kl_coef:
-        raise ConfigError(f"--kl-coef {args.kl_coef}: {NO_PRETRAIN} has no pretrained policy to stay close to")
-    kl_coef = 0.0 if method == NO_PRETRAIN else (fcfg.kl_coef if args.kl_coef is None else args.kl_coef)
+def plan(s: FinetuneSettings, fcfg: FinetuneCfg) -> Plan:
+    load_hand(s.hand)  # an unknown hand fails before anything is loaded
+    pre = load_checkpoint(s.from_ckpt, map_location=s.device) if s.from_ckpt else None
+    saved_env = checkpoint_env(pre, s.from_ckpt) if pre is not None else None
+    method = resolve_method(s.method, saved_env, s.from_ckpt)
+    if method == NO_PRETRAIN and s.kl_coef:
+        raise ConfigError(f"--kl-coef {s.kl_coef}: {NO_PRETRAIN} has no pretrained policy to stay close to")
+    kl_coef = 0.0 if method == NO_PRETRAIN else (fcfg.kl_coef if s.kl_coef is None else s.kl_coef)
     if kl_coef < 0:
         raise ConfigError(f"--kl-coef {kl_coef} must be >= 0")
-    objects = resolve_objects_arg(args.object, saved_env)
-    run_dir = args.run_dir or output_dir("finetune") / run_tag(args.hand, method, objects)
+    objects = resolve_objects_arg(s.object, saved_env)
+    run_dir = s.run_dir or output_dir("finetune") / run_tag(s.hand, method, objects)
     hands = list(saved_env["hands"]) if saved_env and method != NO_PRETRAIN else []
     settings, scene_settings = env_settings(saved_env)
-    settings = with_env_overrides(settings, args.env)  # a bad one fails before anything is built
+    settings = with_env_overrides(settings, s.env)  # a bad one fails before anything is built
     return Plan(method, kl_coef, objects, settings, scene_settings, run_dir, pre, hands)
 
 
-def make_env(args: argparse.Namespace, p: Plan, num_envs: int, evaluation: bool = False,
+def make_env(s: FinetuneSettings, p: Plan, num_envs: int, evaluation: bool = False,
              **overrides: Any) -> GraspEnv:
-    """The training env or, with ``evaluation``, an evaluation env (start states: ``start_state_settings``)."""
-    return env_from_settings((p.settings, p.scene_settings), num_envs=num_envs, hands=[args.hand], objects=p.objects,
-                             device=args.device, seed=args.seed, allow_standin_retarget=args.allow_standin_retarget,
-                             **start_state_settings(args, evaluation), **overrides)
+    """The training env or, with ``evaluation``, an evaluation env (start states: ``s.start_states``)."""
+    return env_from_settings((p.settings, p.scene_settings), num_envs=num_envs, hands=[s.hand], objects=p.objects,
+                             device=s.device, seed=s.seed, allow_standin_retarget=s.allow_standin_retarget,
+                             **s.start_states.settings(evaluation), **overrides)
 
 
-def main(argv: list[str] | None = None) -> dict:
-    args = parse_args(argv)
+def finetune(s: FinetuneSettings) -> dict:
+    """Finetune, evaluate and write the result; returns its path, metrics and the run folder."""
     fcfg = load_finetune_cfg()
+    if s.iters is None:
+        s = replace(s, iters=fcfg.iterations)
     t0 = time.time()
-    p = plan(args, fcfg)
+    p = plan(s, fcfg)
     p.run_dir.mkdir(parents=True, exist_ok=True)
-    ensure_retarget_net(args.hand, p.settings, args.allow_standin_retarget)
+    ensure_retarget_net(s.hand, p.settings, s.allow_standin_retarget)
 
-    torch.manual_seed(args.seed)
-    env = make_env(args, p, args.envs)
-    train_cfg = finetune_train_cfg(args.envs, p.kl_coef, args.seed, args.save_interval)
-    infos = {"hand": args.hand, "method": p.method, "kl_coef": p.kl_coef,
-             "from": None if args.from_ckpt is None else str(args.from_ckpt)}
-    runner = FinetuneRunner(env, train_cfg, infos, log_dir=str(p.run_dir), device=args.device)
+    torch.manual_seed(s.seed)
+    env = make_env(s, p, s.envs)
+    train_cfg = finetune_train_cfg(s.envs, p.kl_coef, s.seed, s.save_interval)
+    infos = {"hand": s.hand, "method": p.method, "kl_coef": p.kl_coef,
+             "from": None if s.from_ckpt is None else str(s.from_ckpt)}
+    runner = FinetuneRunner(env, train_cfg, infos, log_dir=str(p.run_dir), device=s.device)
     load_critic = fcfg.load_critic and p.from_pretrained
-    runner.run_overrides = inherited_overrides(p.pretrained, args.env, args.start_state_fraction, args.start_stages)
-    if args.resume:
-        resume(runner, p.run_dir, args.device)
+    runner.run_overrides = inherited_overrides(p.pretrained, s.env, s.start_states.fraction,
+                                               s.start_states.stages)
+    if s.resume:
+        resume(runner, p.run_dir, s.device)
     elif p.from_pretrained:
         if load_critic and "critic_state_dict" not in p.pretrained:
-            print(f"{args.from_ckpt} holds an actor alone (a compact model): the critic starts fresh")
+            print(f"{s.from_ckpt} holds an actor alone (a compact model): the critic starts fresh")
             load_critic = False
         runner.alg.load(p.pretrained, {"actor": True, "critic": load_critic}, strict=True)
         runner.alg.reset_prior()
     kl_before = runner.alg.prior_kl(env.get_observations())
     t_train = time.time()
-    runner.learn_until(args.iters, training_seconds(args.time_limit, args.stop_at, t_train),
+    runner.learn_until(s.iters, training_seconds(s.time_limit, s.stop_at, t_train),
                        chunk=train_cfg["save_interval"])
     train_wall = time.time() - t_train
     kl_after = runner.alg.prior_kl(env.get_observations())
     iterations = runner.current_learning_iteration + 1
 
-    policy = runner.get_inference_policy(device=args.device)
-    separate = args.eval_from_start_states or (args.eval_envs is not None and args.eval_envs != args.envs)
-    eval_env = make_env(args, p, args.eval_envs or args.envs, evaluation=True, success_steps=30) if separate else env
-    args.eval_episodes = evaluation_episodes(args.eval_episodes, args.device, eval_env.num_envs)
-    by_rule = {rule: evaluate_outcomes(eval_env, policy, args.eval_episodes, criterion_steps=30, success_rule=rule,
-                                       rest_pose=not args.eval_from_start_states) for rule in args.eval_rules}
+    policy = runner.get_inference_policy(device=s.device)
+    separate = s.start_states.eval_from_start_states or (s.eval_envs is not None and s.eval_envs != s.envs)
+    eval_env = make_env(s, p, s.eval_envs or s.envs, evaluation=True, success_steps=30) if separate else env
+    s = replace(s, eval_episodes=evaluation_episodes(s.eval_episodes, s.device, eval_env.num_envs))
+    by_rule = {rule: evaluate_outcomes(eval_env, policy, s.eval_episodes, criterion_steps=30, success_rule=rule,
+                                       rest_pose=not s.start_states.eval_from_start_states) for rule in s.eval_rules}
     scored = {rule: {key: {h: r[key] for h, r in outcome.items()} for key in ("success", "fall")}
               for rule, outcome in by_rule.items()}
-    success = scored[args.eval_rules[0]]["success"]
-    metrics = {"hand": args.hand, "method": p.method, "from": infos["from"], "objects": p.objects,
+    success = scored[s.eval_rules[0]]["success"]
+    metrics = {"hand": s.hand, "method": p.method, "from": infos["from"], "objects": p.objects,
                "iterations": iterations, "samples": runner.samples_done(iterations),
-               "train_wall_s": round(train_wall, 2), "episodes_per_hand": args.eval_episodes, "success": success,
-               "fall": scored[args.eval_rules[0]]["fall"], "success_rule": args.eval_rules[0],
+               "train_wall_s": round(train_wall, 2), "episodes_per_hand": s.eval_episodes, "success": success,
+               "fall": scored[s.eval_rules[0]]["fall"], "success_rule": s.eval_rules[0],
                "by_success_rule": scored, "criterion_steps": 30, "kl_coef": p.kl_coef,
                "kl_to_pretrained": {"before": kl_before, "after": kl_after} if p.from_pretrained else None,
                "pretrained_hands": p.pretrained_hands, "checkpoint": str(latest_checkpoint(p.run_dir)),
                "run_id": runner.run_id}
-    config = {"hand": args.hand, "objects": p.objects, "envs": args.envs, "iters": args.iters, "seed": args.seed,
-              "device": args.device, "method": p.method, "from": infos["from"], "kl_coef": p.kl_coef,
-              "load_critic": load_critic, "resumed": args.resume, **p.settings,
+    config = {"hand": s.hand, "objects": p.objects, "envs": s.envs, "iters": s.iters, "seed": s.seed,
+              "device": s.device, "method": p.method, "from": infos["from"], "kl_coef": p.kl_coef,
+              "load_critic": load_critic, "resumed": s.resume, **p.settings,
               "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective,
-              "mount_noise_std": env.cfg.mount_noise_std, **start_state_config(args),
-              **({"finetune_env_overrides": args.env} if args.env else {}), **runner.run_overrides,
+              "mount_noise_std": env.cfg.mount_noise_std, **s.start_states.config(),
+              **({"finetune_env_overrides": s.env} if s.env else {}), **runner.run_overrides,
               "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
-    kind, what = result_name(args, "finetune_eval", run_tag(args.hand, p.method, p.objects), "finetune")
+    kind, what = s.start_states.result_name("finetune_eval", run_tag(s.hand, p.method, p.objects), "finetune")
     path = write_result(kind, what, metrics, config,
-                        device=args.device, wall_s=time.time() - t0, out_dir=args.results_dir)
-    print(f"success ({args.eval_rules[0]}): {success}")
+                        device=s.device, wall_s=time.time() - t0, out_dir=s.results_dir)
+    print(f"success ({s.eval_rules[0]}): {success}")
     if p.from_pretrained:
         print(f"KL(pi || pi0): {kl_before:.4g} -> {kl_after:.4g}")
     print(f"result: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": p.run_dir}
 
-
-if __name__ == "__main__":
-    run_command(main)

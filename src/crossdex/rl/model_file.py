@@ -3,13 +3,12 @@ std in fp32), its iteration, run id and env settings, without critic or optimize
 
 Such a file is a checkpoint to every reader (``load_checkpoint``): ``make eval CKPT=models/...`` scores it, and
 distillation reads its actor as a teacher. ``models/manifest.json`` names each file with its sha256, the result
-JSON that scored it, its recipe, commit and samples (:func:`add_to_manifest`); ``python -m crossdex.rl.model_file``
-exports a checkpoint and registers it.
+JSON that scored it, its recipe, commit and samples (:func:`add_to_manifest`); :func:`export_model`
+(``crossdex export-model``) exports a checkpoint and registers it.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 from pathlib import Path
@@ -17,7 +16,7 @@ from typing import Any
 
 import torch
 
-from crossdex.errors import ConfigError, run_command
+from crossdex.errors import ConfigError
 from crossdex.paths import repo_relative
 from crossdex.rl.checkpoint import atomic_save, checkpoint_run_id, load_checkpoint
 from crossdex.shipped import MODELS_DIR, file_sha256, update_manifest
@@ -63,21 +62,12 @@ def add_to_manifest(model: Path, result: Path | None, models_dir: Path = MODELS_
     return entry
 
 
-def main(argv: list[str] | None = None) -> dict[str, Any]:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--ckpt", type=Path, required=True, help="a teacher checkpoint (model_<iter>.pt, slim or full)")
-    p.add_argument("--name", required=True, help="file name in models/, e.g. teacher-025_mug (.pt is added)")
-    p.add_argument("--result", type=Path, default=None, help="the teacher_eval JSON that scored this checkpoint")
-    p.add_argument("--models-dir", type=Path, default=MODELS_DIR)
-    args = p.parse_args(argv)
-    if args.result is not None and not args.result.is_file():
-        p.error(f"--result {args.result}: no such file")
-    args.models_dir.mkdir(parents=True, exist_ok=True)
-    out = compact_actor(args.ckpt, args.models_dir / f"{args.name}.pt")
-    entry = add_to_manifest(out, args.result, args.models_dir)
+def export_model(ckpt: Path, name: str, result: Path | None = None, models_dir: Path = MODELS_DIR
+                 ) -> dict[str, Any]:
+    """Compact ``ckpt`` into ``models_dir/<name>.pt`` and enter it in the manifest with the ``result`` that scored
+    it."""
+    models_dir.mkdir(parents=True, exist_ok=True)
+    out = compact_actor(ckpt, models_dir / f"{name}.pt")
+    entry = add_to_manifest(out, result, models_dir)
     print(f"{out}: {entry['bytes'] / 2**20:.1f} MiB, iteration {entry['iteration']}")
     return entry
-
-
-if __name__ == "__main__":
-    run_command(main)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -20,19 +19,12 @@ from crossdex.rl.env_settings import check_label_width, env_infos
 
 
 def training_seconds(time_limit_min: float | None, stop_at: float | None, now: float) -> float | None:
-    """The training time left: ``--time-limit`` minutes, cut to what is left until ``--stop-at`` (None: no limit)."""
+    """The training time left: ``time_limit_min`` minutes, cut to what is left until the Unix time ``stop_at``
+    (None: no limit)."""
     limits = [60 * time_limit_min] if time_limit_min is not None else []
     if stop_at is not None:
         limits.append(max(0.0, stop_at - now))
     return min(limits) if limits else None
-
-
-def add_stop_at_argument(parser: argparse.ArgumentParser) -> None:
-    """``--stop-at UNIX_TIME`` (read by :func:`training_seconds`), for runs that must end by a known time."""
-    parser.add_argument("--stop-at", type=float, default=None, metavar="UNIX_TIME",
-                        help="stop training by this wall-clock time (seconds since the epoch) if that comes before "
-                             "--time-limit, whatever the env's set-up (kernel compilation) took; evaluation comes "
-                             "after")
 
 
 def would_exceed(elapsed_s: float, done: int, upcoming: int, limit_s: float) -> bool:

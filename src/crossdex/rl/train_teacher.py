@@ -1,41 +1,37 @@
-"""Train a state-based PPO teacher for one object with several hands (``make teacher OBJ=...``).
+"""Train a state-based PPO teacher for one object with several hands (``crossdex teacher``, ``make teacher OBJ=...``).
 
-Checkpoints (``model_<iter>.pt``, atomic) and tensorboard logs go to ``--run-dir``; ``--resume`` continues from
-the newest checkpoint there (iteration counter and optimizer state restored). At the end the policy is
-evaluated deterministically with the 30-step success criterion on the training hands and, zero-shot, on the
-unseen hands, and a ``teacher_eval`` result JSON is written.
-
-Several GPUs: ``python -m torch.distributed.run --nproc_per_node=N -m crossdex.rl.train_teacher ...`` runs one
-process per GPU with ``--envs`` envs each (seed + rank); gradients are averaged by rsl-rl, and rank 0 alone logs,
-checkpoints, evaluates and writes the result (docs/multi-gpu.md).
+Checkpoints (``model_<iter>.pt``, atomic) and tensorboard logs go to the run folder; a resumed run continues from
+the newest checkpoint there (iteration counter and optimizer state restored). At the end the policy is evaluated
+deterministically with the 30-step success criterion on the training hands and, zero-shot, on the unseen hands,
+and a ``teacher_eval`` result JSON is written. Under torchrun every rank trains with its own envs (seed + rank);
+rank 0 alone logs, checkpoints, evaluates and writes the result (docs/multi-gpu.md).
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import torch
 
-from crossdex.config import parse_overrides, positive_int
 from crossdex.envs import GraspEnv, GraspEnvCfg, load_env_cfg
 from crossdex.envs.config import OWN_START, start_settings, start_values
-from crossdex.errors import ConfigError, CrossDexError, run_command
+from crossdex.errors import ConfigError, CrossDexError
 from crossdex.hands import resolve_hands, test_hand_names
 from crossdex.objects.catalog import object_info
 from crossdex.paths import output_dir
 from crossdex.results import write_result
 from crossdex.rl import distributed
-from crossdex.rl.baselines import add_method_args, overrides_from_args, variant_keys
+from crossdex.rl.baselines import method_env_overrides, variant_keys
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.config import load_recipe, load_train_cfg
-from crossdex.rl.evaluate import (add_episodes_argument, add_eval_rules_argument, check_evaluated,
-                                  evaluate_outcomes, evaluation_episodes, parse_eval_rules, parse_eval_starts)
+from crossdex.rl.evaluate import check_evaluated, evaluate_outcomes, evaluation_episodes
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import saved_env_settings, settings_difference, settings_infos
-from crossdex.rl.runner import CrossDexRunner, add_stop_at_argument, training_seconds
+from crossdex.rl.runner import CrossDexRunner, training_seconds
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 
 
@@ -44,115 +40,108 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     return newest_checkpoint(run_dir, "model")
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--object", required=True, help="YCB object name (or 'box')")
-    p.add_argument("--hands", default="train",
-                   help="training hands: 'train' (the registry's), 'test', 'all' or comma-separated names")
-    p.add_argument("--envs", type=int, default=8192)
-    p.add_argument("--iters", type=positive_int, default=1000, help="total PPO iterations (including resumed ones)")
-    p.add_argument("--device", default="cuda:0" if torch.cuda.is_available() else "cpu")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--run-dir", type=Path, default=None, help="default: runs/teacher/<object>")
-    p.add_argument("--resume", action="store_true")
-    p.add_argument("--init-from", type=Path, default=None, metavar="CKPT",
-                   help="continue the run of CKPT (e.g. a slim checkpoint, crossdex.rl.checkpoint.slim_checkpoint) "
-                        "in --run-dir: its weights, iteration count and run id, with a fresh optimizer (Adam's "
-                        "moments and the adaptive learning rate start again); the env settings must match")
-    p.add_argument("--time-limit", type=float, default=None,
-                   help="minutes of training at most (checked between checkpoint chunks); evaluation comes after")
-    add_stop_at_argument(p)
-    p.add_argument("--save-interval", type=positive_int, default=None)
-    p.add_argument("--resume-with-new-settings", action="store_true",
-                   help="resume although --env/--scene settings differ from the checkpoint's (e.g. a reward change)")
-    add_episodes_argument(p, what="episodes per hand in the final evaluation")
-    p.add_argument("--eval-envs", type=positive_int, default=None,
-                   help="envs per hand for evaluation (default: <= 512)")
-    p.add_argument("--eval-hands", default="train+test", help="'train+test', 'train', or a list")
-    add_eval_rules_argument(p, "consecutive,forced_lift")
-    p.add_argument("--eval-starts", default=f"{OWN_START},official",
-                   help="start distributions of the final evaluation, comma-separated: 'own' (the run's) and the "
-                        "names of cfg/starts.yaml ('official': the official code's); the first is the headline")
-    p.add_argument("--allow-standin-retarget", action="store_true", help="tests only: no trained retarget nets")
-    p.add_argument("--action-mode", default="eigengrasp", choices=["eigengrasp", "raw"],
-                   help="raw: hand joint targets padded to the largest hand (the MT-Raw-A baseline)")
-    p.add_argument("--recipe", default=None,
-                   help="a training recipe of cfg/recipes/ (its env, scene and ppo overrides; the command line's win)")
-    p.add_argument("--start", default=OWN_START,
-                   help="the training episodes' start distribution: 'own' (cfg/env.yaml and the recipe) or a name "
-                        "of cfg/starts.yaml ('official': the official code's), over the recipe's, under --env")
-    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/env.yaml overrides, e.g. action_moving_average=0.2 mass_range=[0.5,1.5]")
-    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/scene.yaml overrides, e.g. substeps=2 contact_solref=[0.02,1.0]")
-    p.add_argument("--ppo", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/ppo.yaml overrides with dotted keys, e.g. actor.distribution_cfg.init_std=0.3")
-    add_method_args(p)  # --method (crossdex, mt_raw_oa, mt_raw_a, mt_raw_o) and the ablation knobs
-    p.add_argument("--results-dir", type=Path, default=None)
-    p.add_argument("--no-record", dest="record", action="store_false", help="skip ONNX, MCAP and image strip")
-    p.add_argument("--record-steps", type=int, default=None, help="steps of the recorded rollout (default: an episode)")
-    p.add_argument("--dist-backend", default=None, choices=distributed.BACKENDS,
-                   help="torch.distributed backend under torchrun (default: nccl on CUDA, gloo on the CPU)")
-    p.add_argument("--dump-rank-state", type=Path, default=None,
-                   help="every rank writes its final weights and what it wrote to DIR/rank<r>.pt (sync checks)")
-    args = p.parse_args(argv)
-    if args.resume and args.init_from is not None:
-        p.error("--resume and --init-from exclude each other: --resume continues the run folder's own checkpoint")
-    try:
-        args.eval_rules = parse_eval_rules(args.eval_rules)
-        args.eval_starts = parse_eval_starts(args.eval_starts)
-        args.env, args.scene = parse_overrides(args.env, "--env"), parse_overrides(args.scene, "--scene")
-        args.ppo = parse_overrides(args.ppo, "--ppo")
-        recipe = load_recipe(args.recipe) if args.recipe is not None else {"env": {}, "scene": {}, "ppo": {}}
-        args.env = {**recipe["env"], **start_settings(args.start), **args.env}
-        args.scene, args.ppo = {**recipe["scene"], **args.scene}, {**recipe["ppo"], **args.ppo}
-        load_train_cfg(1, overrides=args.ppo)  # a bad key fails here, before any env is built
-    except ConfigError as exc:
-        p.error(str(exc))  # one usage line, exit status 2
-    if args.object != "box":
-        object_info(args.object)  # an unknown object or a missing mesh fails here, before any hand is loaded
-    if args.eval_hands not in ("train", "train+test"):
-        resolve_hands(args.eval_hands)  # so does an unknown evaluation hand, not after training
-    return args
+@dataclass(frozen=True)
+class TeacherSettings:
+    """One teacher run (``crossdex teacher``'s options; docs/training.md's table says what each does). ``env``,
+    ``scene`` and ``ppo`` are the overrides as applied: the recipe's, the start's and the run's own
+    (:func:`run_overrides`); ``ablations`` the ablation knobs set (``--k``, ``--objective``, ...)."""
+
+    object: str
+    hands: str = "train"
+    envs: int = 8192
+    iters: int = 1000
+    device: str = "cpu"
+    seed: int = 0
+    run_dir: Path | None = None
+    resume: bool = False
+    init_from: Path | None = None
+    time_limit: float | None = None
+    stop_at: float | None = None
+    save_interval: int | None = None
+    resume_with_new_settings: bool = False
+    eval_episodes: int | None = None
+    eval_envs: int | None = None
+    eval_hands: str = "train+test"
+    eval_rules: tuple[str, ...] = ("consecutive", "forced_lift")
+    eval_starts: tuple[str, ...] = (OWN_START, "official")
+    allow_standin_retarget: bool = False
+    action_mode: str = "eigengrasp"
+    recipe: str | None = None
+    start: str = OWN_START
+    env: dict[str, Any] = field(default_factory=dict)
+    scene: dict[str, Any] = field(default_factory=dict)
+    ppo: dict[str, Any] = field(default_factory=dict)
+    method: str | None = None
+    ablations: dict[str, str] = field(default_factory=dict)
+    results_dir: Path | None = None
+    record: bool = True
+    record_steps: int | None = None
+    dist_backend: str | None = None
+    dump_rank_state: Path | None = None
+
+    def method_overrides(self) -> tuple[str, dict[str, Any]]:
+        """(method, env overrides) of ``method``, ``ablations`` and ``action_mode``."""
+        return method_env_overrides(self.method, self.action_mode, self.ablations)
 
 
-def env_cfgs(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
+def run_overrides(recipe: str | None, start: str, env: dict[str, Any], scene: dict[str, Any], ppo: dict[str, Any]
+                  ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The env, scene and ppo overrides of a run: ``recipe``'s (cfg/recipes/), then ``start``'s (cfg/starts.yaml),
+    then the run's own; a bad recipe, start or ppo key raises :class:`ConfigError` before any env is built."""
+    loaded = load_recipe(recipe) if recipe is not None else {"env": {}, "scene": {}, "ppo": {}}
+    env = {**loaded["env"], **start_settings(start), **env}
+    scene, ppo = {**loaded["scene"], **scene}, {**loaded["ppo"], **ppo}
+    load_train_cfg(1, overrides=ppo)
+    return env, scene, ppo
+
+
+def check_names(s: TeacherSettings) -> None:
+    """An unknown object (or a missing mesh) or evaluation hand fails here, before any hand is loaded."""
+    if s.object != "box":
+        object_info(s.object)
+    if s.eval_hands not in ("train", "train+test"):
+        resolve_hands(s.eval_hands)
+
+
+def env_cfgs(s: TeacherSettings, hands: list[str], num_envs: int, success_steps: int = 60,
              seed: int | None = None, evaluation: bool = False) -> tuple[GraspEnvCfg, SceneCfg]:
     """The env and scene settings of :func:`make_env` (checked, nothing built)."""
-    overrides = {**overrides_from_args(args)[1], **args.env}
+    overrides = {**s.method_overrides()[1], **s.env}
     if evaluation:
         overrides["start_state_fraction"] = 0.0
-    cfg = load_env_cfg(num_envs=num_envs, hands=hands, objects=[args.object], device=args.device,
-                       seed=args.seed if seed is None else seed,
-                       success_steps=success_steps, allow_standin_retarget=args.allow_standin_retarget, **overrides)
-    return cfg, load_scene_cfg(**args.scene)
+    cfg = load_env_cfg(num_envs=num_envs, hands=hands, objects=[s.object], device=s.device,
+                       seed=s.seed if seed is None else seed,
+                       success_steps=success_steps, allow_standin_retarget=s.allow_standin_retarget, **overrides)
+    return cfg, load_scene_cfg(**s.scene)
 
 
-def make_env(args: argparse.Namespace, hands: list[str], num_envs: int, success_steps: int = 60,
+def make_env(s: TeacherSettings, hands: list[str], num_envs: int, success_steps: int = 60,
              seed: int | None = None, evaluation: bool = False) -> GraspEnv:
     """The training env, or with ``evaluation`` one without start states (every episode from the rest pose)."""
-    cfg, scene = env_cfgs(args, hands, num_envs, success_steps, seed, evaluation)
+    cfg, scene = env_cfgs(s, hands, num_envs, success_steps, seed, evaluation)
     return GraspEnv(cfg, scene=scene)
 
 
-def evaluation_hands(args: argparse.Namespace, train_hands: list[str]) -> list[str]:
-    if args.eval_hands == "train":
+def evaluation_hands(eval_hands: str, train_hands: list[str]) -> list[str]:
+    """The hands of a final evaluation: ``train``, ``train+test`` (the training hands, then the unseen ones) or a
+    list."""
+    if eval_hands == "train":
         return train_hands
-    if args.eval_hands == "train+test":
+    if eval_hands == "train+test":
         return train_hands + [h for h in test_hand_names() if h not in train_hands]
-    return resolve_hands(args.eval_hands)
+    return resolve_hands(eval_hands)
 
 
-def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_hand: int, train_hands: list[str]
+def evaluate_hands(s: TeacherSettings, policy, hands: list[str], envs_per_hand: int, train_hands: list[str]
                    ) -> tuple[dict[str, dict[str, dict[str, dict[str, float]]]], dict[str, str]]:
-    """Success and fall rate per start distribution (``args.eval_starts``), success rule (``args.eval_rules``) and
+    """Success and fall rate per start distribution (``s.eval_starts``), success rule (``s.eval_rules``) and
     hand, 30-step criterion: ``{start: {rule: {"success": {hand: rate}, "fall": {hand: rate}}}}``; a test hand whose
     env cannot be built (no retarget net) is reported instead, a training hand that cannot be is an error."""
-    by_start = {start: {rule: {"success": {}, "fall": {}} for rule in args.eval_rules} for start in args.eval_starts}
+    by_start = {start: {rule: {"success": {}, "fall": {}} for rule in s.eval_rules} for start in s.eval_starts}
     skipped = {}
     for hand in hands:  # one env per hand keeps a missing retarget net from blocking the others
         try:
-            eval_env = make_env(args, [hand], envs_per_hand, success_steps=30, evaluation=True)
+            eval_env = make_env(s, [hand], envs_per_hand, success_steps=30, evaluation=True)
         except CrossDexError as exc:
             skipped[hand] = str(exc)
             print(f"evaluation of {hand} skipped: {exc}")
@@ -164,7 +153,7 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
             with eval_env.start_distribution(settings):
                 for rule, rates in by_rule.items():
                     if (values, rule) not in scored:
-                        scored[values, rule] = evaluate_outcomes(eval_env, policy, args.eval_episodes,
+                        scored[values, rule] = evaluate_outcomes(eval_env, policy, s.eval_episodes,
                                                                  criterion_steps=30, success_rule=rule)
                     for key, per_hand in rates.items():
                         per_hand[hand] = scored[values, rule][hand][key]
@@ -173,13 +162,13 @@ def evaluate_hands(args: argparse.Namespace, policy, hands: list[str], envs_per_
     return by_start, skipped
 
 
-def export_artifacts(args: argparse.Namespace, runner: CrossDexRunner, env: GraspEnv, run_dir: Path) -> dict[str, str]:
+def export_artifacts(s: TeacherSettings, runner: CrossDexRunner, env: GraspEnv, run_dir: Path) -> dict[str, str]:
     """ONNX actor, an MCAP rollout of one episode per hand and an image strip, next to the checkpoints."""
     out = {}
     runner.export_policy_to_onnx(str(run_dir), "policy.onnx")
     out["onnx"] = str(run_dir / "policy.onnx")
-    policy = runner.get_inference_policy(device=args.device)
-    frames = rollout(env, policy, args.record_steps or env.max_episode_length)
+    policy = runner.get_inference_policy(device=s.device)
+    frames = rollout(env, policy, s.record_steps or env.max_episode_length)
     out["mcap"] = str(write_mcap(frames, run_dir / "rollout.mcap", env.scene.control_dt))
     strip = image_strip(env, frames, run_dir / "rollout.png")
     if strip is not None:
@@ -229,22 +218,22 @@ def dump_rank_state(out_dir: Path, info: distributed.DistInfo, runner: CrossDexR
     return path
 
 
-def main(argv: list[str] | None = None) -> dict:
-    args = parse_args(argv)
+def train(s: TeacherSettings) -> dict:
+    """Train, evaluate and write the result; returns its path, metrics and the run folder (rank 0's)."""
     info = distributed.dist_info()
-    args.device = distributed.rank_device(args.device, info)
-    backend = distributed.check_backend(args.dist_backend or distributed.default_backend(args.device), args.device)
-    hands = resolve_hands(args.hands)
-    run_dir = args.run_dir or output_dir("teacher", args.object)
+    s = replace(s, device=distributed.rank_device(s.device, info))
+    backend = distributed.check_backend(s.dist_backend or distributed.default_backend(s.device), s.device)
+    hands = resolve_hands(s.hands)
+    run_dir = s.run_dir or output_dir("teacher", s.object)
     created = info.is_main and not run_dir.exists()
     if info.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
-    seed = distributed.rank_seed(args.seed, info)
+    seed = distributed.rank_seed(s.seed, info)
     torch.manual_seed(seed)
     t0 = time.time()
-    distributed.init_distributed(args.device, backend)
+    distributed.init_distributed(s.device, backend)
     try:
-        return train_and_evaluate(args, info, hands, run_dir, seed, backend, t0)
+        return train_and_evaluate(s, info, hands, run_dir, seed, backend, t0)
     except BaseException:
         if created and not any(run_dir.iterdir()):  # a run that failed before writing anything leaves no folder
             run_dir.rmdir()
@@ -253,31 +242,31 @@ def main(argv: list[str] | None = None) -> dict:
         distributed.cleanup()
 
 
-def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, hands: list[str], run_dir: Path,
+def train_and_evaluate(s: TeacherSettings, info: distributed.DistInfo, hands: list[str], run_dir: Path,
                        seed: int, backend: str, t0: float) -> dict:
-    env_cfg, scene_cfg = env_cfgs(args, hands, args.envs, seed=seed)
+    env_cfg, scene_cfg = env_cfgs(s, hands, s.envs, seed=seed)
     ckpt = None
-    if args.resume or args.init_from is not None:  # a bad checkpoint or other settings end the run before the env
-        ckpt = resume_checkpoint(run_dir) if args.resume else args.init_from
+    if s.resume or s.init_from is not None:  # a bad checkpoint or other settings end the run before the env
+        ckpt = resume_checkpoint(run_dir) if s.resume else s.init_from
         check_resumed_settings(ckpt, load_checkpoint(ckpt, mmap=True).get("infos") or {},
-                               settings_infos(env_cfg, scene_cfg), allow_change=args.resume_with_new_settings)
+                               settings_infos(env_cfg, scene_cfg), allow_change=s.resume_with_new_settings)
     env = GraspEnv(env_cfg, scene=scene_cfg)
-    train_cfg = load_train_cfg(args.envs, overrides=args.ppo)
+    train_cfg = load_train_cfg(s.envs, overrides=s.ppo)
     train_cfg["seed"] = seed
-    if args.save_interval is not None:
-        train_cfg["save_interval"] = args.save_interval
+    if s.save_interval is not None:
+        train_cfg["save_interval"] = s.save_interval
     # Ranks other than 0 get no log dir: rsl-rl gives them no writer, so they write no logs and no checkpoints.
-    runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=args.device)
-    runner.run_overrides = {"env_overrides": args.env, "scene_overrides": args.scene, "ppo_overrides": args.ppo,
-                            "recipe": args.recipe, "start": args.start}
+    runner = CrossDexRunner(env, train_cfg, log_dir=str(run_dir) if info.is_main else None, device=s.device)
+    runner.run_overrides = {"env_overrides": s.env, "scene_overrides": s.scene, "ppo_overrides": s.ppo,
+                            "recipe": s.recipe, "start": s.start}
     if ckpt is not None:
-        load_cfg = None if args.resume else {"actor": True, "critic": True, "iteration": True}
-        runner.load(str(ckpt), load_cfg, map_location=args.device)
+        load_cfg = None if s.resume else {"actor": True, "critic": True, "iteration": True}
+        runner.load(str(ckpt), load_cfg, map_location=s.device)
         if info.is_main:
-            how = "resumed" if args.resume else "weights taken (fresh optimizer)"
+            how = "resumed" if s.resume else "weights taken (fresh optimizer)"
             print(f"{how} from {ckpt} at iteration {runner.current_learning_iteration}")
     t_train = time.time()
-    runner.learn_until(args.iters, training_seconds(args.time_limit, args.stop_at, t_train),
+    runner.learn_until(s.iters, training_seconds(s.time_limit, s.stop_at, t_train),
                        chunk=train_cfg["save_interval"])
     train_wall = time.time() - t_train
     iterations = runner.current_learning_iteration + 1
@@ -290,45 +279,42 @@ def train_and_evaluate(args: argparse.Namespace, info: distributed.DistInfo, han
     distributed.barrier()
     distributed.cleanup()  # training is over: rank 0 evaluates alone, the other ranks are done
     if not info.is_main:
-        if args.dump_rank_state is not None:
-            dump_rank_state(args.dump_rank_state, info, runner, None)
+        if s.dump_rank_state is not None:
+            dump_rank_state(s.dump_rank_state, info, runner, None)
         return {"result_path": None, "metrics": {"iterations": iterations}, "run_dir": run_dir}
 
-    policy = runner.get_inference_policy(device=args.device)
-    envs_per_hand = args.eval_envs or min(512, max(1, args.envs // len(hands)))
-    args.eval_episodes = evaluation_episodes(args.eval_episodes, args.device, envs_per_hand)
-    by_start, skipped = evaluate_hands(args, policy, evaluation_hands(args, hands), envs_per_hand, hands)
-    by_rule = by_start[args.eval_starts[0]]
-    first = by_rule[args.eval_rules[0]]
+    policy = runner.get_inference_policy(device=s.device)
+    envs_per_hand = s.eval_envs or min(512, max(1, s.envs // len(hands)))
+    s = replace(s, eval_episodes=evaluation_episodes(s.eval_episodes, s.device, envs_per_hand))
+    by_start, skipped = evaluate_hands(s, policy, evaluation_hands(s.eval_hands, hands), envs_per_hand, hands)
+    by_rule = by_start[s.eval_starts[0]]
+    first = by_rule[s.eval_rules[0]]
     success = first["success"]
-    artifacts = export_artifacts(args, runner, env, run_dir) if args.record else {}
-    metrics = {"object": args.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
+    artifacts = export_artifacts(s, runner, env, run_dir) if s.record else {}
+    metrics = {"object": s.object, "iterations": iterations, "samples": samples, "train_wall_s": round(train_wall, 2),
                "throughput": runner.throughput(),
-               "episodes_per_hand": args.eval_episodes, "success": success, "criterion_steps": 30,
-               "success_rule": args.eval_rules[0], "fall": first["fall"], "by_success_rule": by_rule,
-               "start": args.eval_starts[0], "by_start": by_start,
+               "episodes_per_hand": s.eval_episodes, "success": success, "criterion_steps": 30,
+               "success_rule": s.eval_rules[0], "fall": first["fall"], "by_success_rule": by_rule,
+               "start": s.eval_starts[0], "by_start": by_start,
                "train_hands": hands, "not_evaluated": skipped, "checkpoint": str(latest_checkpoint(run_dir)),
                "run_id": runner.run_id, "artifacts": artifacts}
     if info.is_distributed:
         metrics["rank_weight_max_diff"] = weight_diff
-    config = {"object": args.object, "hands": hands, "envs": args.envs, "iters": args.iters, "seed": args.seed,
-              "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective, "device": args.device,
-              "method": overrides_from_args(args)[0], **{k: getattr(env.cfg, k) for k in sorted(variant_keys())},
+    config = {"object": s.object, "hands": hands, "envs": s.envs, "iters": s.iters, "seed": s.seed,
+              "k": env.cfg.num_eigengrasps, "objective": env.cfg.retarget_objective, "device": s.device,
+              "method": s.method_overrides()[0], **{k: getattr(env.cfg, k) for k in sorted(variant_keys())},
               **runner.run_overrides,
-              "world_size": info.world_size, "envs_per_rank": args.envs,
+              "world_size": info.world_size, "envs_per_rank": s.envs,
               "dist_backend": backend if info.is_distributed else None,
-              "resumed": args.resume, "init_from": None if args.init_from is None else str(args.init_from),
+              "resumed": s.resume, "init_from": None if s.init_from is None else str(s.init_from),
               "ppo": {k: v for k, v in train_cfg.items() if k != "multi_gpu"}}
-    path = write_result("teacher_eval", args.object, metrics, config, device=args.device, wall_s=time.time() - t0,
-                        out_dir=args.results_dir)
-    if args.dump_rank_state is not None:
-        dump_rank_state(args.dump_rank_state, info, runner, path)
+    path = write_result("teacher_eval", s.object, metrics, config, device=s.device, wall_s=time.time() - t0,
+                        out_dir=s.results_dir)
+    if s.dump_rank_state is not None:
+        dump_rank_state(s.dump_rank_state, info, runner, path)
     for start, rules in by_start.items():
         for rule, r in rules.items():
             print(f"success ({start} start, {rule}): {r['success']}")
     print(f"success: {success}\nresult: {path}")
     return {"result_path": path, "metrics": metrics, "run_dir": run_dir}
 
-
-if __name__ == "__main__":
-    run_command(main)

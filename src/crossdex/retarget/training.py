@@ -1,58 +1,49 @@
-"""``make retarget HAND=...``: sample eigengrasp poses, label them with the optimizer, train the network.
+"""Sample eigengrasp poses, label them with the optimizer and train each hand's retarget network
+(``crossdex retarget``); or publish the cache's nets in ``models/retarget`` (``--publish``).
 
-    python -m crossdex.retarget.cli --hand shadow [--k 9] [--objective dexpilot|vector|position]
-                                    [--samples 50000] [--epochs 200] [--workers 1]
-
-    python -m crossdex.retarget.cli --publish --hand all [--k 9] [--objective dexpilot]
-
-``--hand`` takes a name, a comma-separated list, ``train``, ``test`` or ``all``. Writes
-``net-k<k>-<objective>.pt`` (state dict) and ``.json`` (card, with ``inputs_sha256``: the fingerprint of the hand's
-YAML, URDFs, eigengrasp file, k and objective) to ``cache_dir("retarget", hand)``, and a ``retarget_train`` result
-JSON (labelling speed, held-out error) to docs/results/. ``--publish`` trains nothing: it copies the cache's nets to
-``models/retarget/<hand>/`` and enters them in ``models/manifest.json`` (``crossdex.retarget.publish``), refusing a
-net built from other inputs than the current ones.
+Writes ``net-k<k>-<objective>.pt`` (state dict) and ``.json`` (card, with ``inputs_sha256``: the fingerprint of the
+hand's YAML, URDFs, eigengrasp file, k and objective) to ``cache_dir("retarget", hand)``, and a ``retarget_train``
+result JSON (labelling speed, held-out error) to docs/results/.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 
-from crossdex.config import positive_int
-from crossdex.errors import CrossDexError
 from crossdex.hands import resolve_hands
 from crossdex.progress import progress_line
 from crossdex.results import write_result
 from crossdex.retarget.dataset import build_dataset, check_k
 from crossdex.retarget.objectives import OBJECTIVES
-from crossdex.retarget.optimizer import SOLVERS, OptimizerCfg
+from crossdex.retarget.optimizer import OptimizerCfg
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m crossdex.retarget.cli", description=__doc__.splitlines()[0])
-    p.add_argument("--hand", required=True, help="hand name, comma list, train, test or all")
-    p.add_argument("--k", type=int, default=9, help="eigengrasp components used for sampling (1, 3, 9, 18, 36, 45)")
-    p.add_argument("--objective", default="dexpilot", help=f"one of {', '.join(OBJECTIVES)}")
-    p.add_argument("--samples", type=positive_int, default=50000)
-    p.add_argument("--epochs", type=positive_int, default=200)
-    p.add_argument("--batch", type=positive_int, default=256)
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="labelling processes (one thread each)")
-    p.add_argument("--threads", type=int, default=1, help="torch threads of the main process")
-    p.add_argument("--solver", default="osqp", help=f"QP solver, one of {', '.join(SOLVERS)}")
-    p.add_argument("--device", default="cpu", help="training device")
-    p.add_argument("--no-cache", action="store_true", help="relabel even if a cached data set exists")
-    p.add_argument("--results-dir", type=Path, default=None, help="where the retarget_train JSON goes (docs/results)")
-    p.add_argument("--no-result", action="store_true", help="write no result JSON")
-    p.add_argument("--publish", action="store_true",
-                   help="train nothing: ship the cache's nets in models/retarget (and models/manifest.json)")
-    p.add_argument("--models-dir", type=Path, default=None, help="where --publish writes (models/)")
-    return p.parse_args(argv)
+@dataclass(frozen=True)
+class RetargetSettings:
+    """One ``crossdex retarget`` run: the hands (a name, comma list, train, test or all), eigengrasp components k,
+    objective, labels and training; ``publish`` trains nothing and ships the cache's nets to ``models_dir``."""
+
+    hand: str
+    k: int = 9
+    objective: str = "dexpilot"
+    samples: int = 50000
+    epochs: int = 200
+    batch: int = 256
+    lr: float = 1e-3
+    seed: int = 0
+    workers: int = 1
+    threads: int = 1
+    solver: str = "osqp"
+    device: str = "cpu"
+    no_cache: bool = False
+    results_dir: Path | None = None
+    no_result: bool = False
+    publish: bool = False
+    models_dir: Path | None = None
 
 
 # Figures of a training card that go into the ``retarget_train`` result JSON.
@@ -60,7 +51,7 @@ RESULT_KEYS = ("samples", "label_seconds", "label_poses_per_s", "labels_from_cac
                "fingertip_err_mm", "fingertip_err_mm_p95", "best_epoch", "val_samples", "wall_seconds")
 
 
-def publish_nets(args: argparse.Namespace) -> list[dict]:
+def publish_nets(args: RetargetSettings) -> list[dict]:
     from crossdex.retarget.publish import publish
 
     entries = publish(resolve_hands(args.hand), args.k, args.objective, args.models_dir)
@@ -71,7 +62,8 @@ def publish_nets(args: argparse.Namespace) -> list[dict]:
     return entries
 
 
-def run(args: argparse.Namespace) -> list[dict]:
+def train_nets(args: RetargetSettings) -> list[dict]:
+    """Train (or with ``publish``, ship) the nets of ``args.hand``; returns a training card or manifest entry each."""
     from crossdex.retarget.network import net_inputs, save_retarget_net, train_retarget_net
 
     torch.set_num_threads(max(1, args.threads))
@@ -140,17 +132,3 @@ def run(args: argparse.Namespace) -> list[dict]:
               f"(net vs optimizer, held out); wrote {wpath} and {cpath.name}", flush=True)
         cards.append(card)
     return cards
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
-    try:
-        run(args)
-    except CrossDexError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

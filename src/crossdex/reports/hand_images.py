@@ -1,19 +1,15 @@
-"""Render each hand on the RM65 arm over the table with a box: runs/img/hands/<hand>.png and a montage
-(``make publish FILES="runs/img/hands/*.png"`` puts them into docs/img/hands/)."""
+"""Each hand on the RM65 arm over the table with an object, rendered: ``<out>/<hand>.png`` and a montage."""
 
 from __future__ import annotations
 
-import argparse
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 import mujoco
 import numpy as np
 
-from crossdex.errors import run_command
-from crossdex.hands import hand_names
-from crossdex.paths import output_dir
 from crossdex.render import SHOWCASE_ARM_POSE, render_frame, save_png
 from crossdex.scene.builder import ARM_JOINTS, build_scene_spec
 from crossdex.scene.config import load_scene_cfg
@@ -21,6 +17,7 @@ from crossdex.scene.ik import reach
 
 
 def render_hand(hand: str, obj: str) -> np.ndarray:
+    """``hand`` on the arm in the showcase pose, its palm 20 cm over ``obj``, from the close-up camera."""
     spec, info = build_scene_spec(hand, obj)
     m = spec.compile()
     d = mujoco.MjData(m)
@@ -31,18 +28,13 @@ def render_hand(hand: str, obj: str) -> np.ndarray:
     return render_frame(m, d, camera="closeup")
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--hands", default="all")
-    parser.add_argument("--object", default="box")
-    parser.add_argument("--out", default=str(output_dir("img", "hands")))
-    args = parser.parse_args(argv)
-    hands = hand_names() if args.hands == "all" else args.hands.split(",")
+def render_hands(hands: Sequence[str], obj: str, out: Path) -> Path:
+    """One image per hand in ``out`` and ``out/all_hands.png``, three hands a row; returns the montage's path."""
     images = []
     for hand in hands:
         t0 = time.time()
-        image = render_hand(hand, args.object)
-        path = save_png(image, Path(args.out) / f"{hand}.png")
+        image = render_hand(hand, obj)
+        path = save_png(image, out / f"{hand}.png")
         images.append(image)
         print(f"{hand}: {path} ({time.time() - t0:.1f} s)")
     rows = [np.concatenate(images[i:i + 3], axis=1) for i in range(0, len(images), 3)]
@@ -50,8 +42,4 @@ def main(argv: list[str] | None = None) -> None:
         pad = np.full_like(rows[0], 255)
         pad[:, : rows[-1].shape[1]] = rows[-1]
         rows[-1] = pad
-    save_png(np.concatenate(rows, axis=0), Path(args.out) / "all_hands.png")
-
-
-if __name__ == "__main__":
-    run_command(main)
+    return save_png(np.concatenate(rows, axis=0), out / "all_hands.png")

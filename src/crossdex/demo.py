@@ -1,18 +1,10 @@
-"""The README's first command (``make demo``): one hand on the arm lifts the mug on the CPU, drawn as a strip.
-
-1. convex-decomposes the object with CoACD (cached) and compiles the hand's scene;
-2. drives one MuJoCo Warp world on device "cpu": with a trained teacher of the object (``--policy PATH``, or by
-   default the one ``models/manifest.json`` lists for it) that policy from the rest pose; without one the scripted
-   top-down power grasp of ``make grasp-check`` (IK waypoints for the arm, GRAB's first eigengrasp from open to closed
-   through the hand's shipped retarget network, then a lift to the goal height);
-3. writes ``runs/results/demo-<hand>-<object>-<date>.json`` (what drove the hand, whether the object was lifted, the
-   step rate) and ``runs/img/demo.png``, ``--frames`` views of the world side by side
-   (``make publish FILES=runs/img/demo.png`` makes it the README's image).
+"""The README's first command (``crossdex demo``, ``make demo``): one hand on the arm lifts the mug on the CPU,
+drawn as a strip: a trained teacher of the object from the rest pose, or without one the scripted top-down power
+grasp of ``crossdex grasp-check``, in one MuJoCo Warp world; a ``demo`` result JSON and the strip as a PNG.
 """
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -22,7 +14,7 @@ import numpy as np
 import torch
 
 from crossdex.envs import GraspEnv, load_env_cfg
-from crossdex.errors import ConfigError, run_command
+from crossdex.errors import ConfigError
 from crossdex.grasps.scripted import lift_script, object_com_height, run_scripted_grasp
 from crossdex.objects import decompose
 from crossdex.paths import output_dir, repo_relative
@@ -90,7 +82,7 @@ def policy_demo(hand: str, obj: str, policy_file: Path, steps: int, frames: int)
     """A trained teacher from the rest pose for ``steps`` control steps (fewer if the object falls), in one world."""
     from crossdex.rl.checkpoint import load_checkpoint
     from crossdex.rl.env_settings import checkpoint_env, env_from_settings, saved_env_settings
-    from crossdex.rl.eval_cli import policy_from_checkpoint
+    from crossdex.rl.checkpoint_eval import policy_from_checkpoint
 
     ckpt = load_checkpoint(policy_file)
     settings = saved_env_settings(checkpoint_env(ckpt, policy_file))
@@ -111,47 +103,40 @@ def policy_demo(hand: str, obj: str, policy_file: Path, steps: int, frames: int)
     return env, watch, watch.metrics(repo_relative(policy_file), step + 1, time.time() - t0)
 
 
-def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--hand", default="shadow")
-    p.add_argument("--object", default="025_mug")
-    p.add_argument("--policy", default="auto",
-                   help="auto: the object's teacher in models/ if there is one, else the scripted grasp; 'scripted'; "
-                        "or a teacher checkpoint or models/ file")
-    p.add_argument("--steps", type=int, default=300, help="control steps of a policy's rollout")
-    p.add_argument("--frames", type=int, default=5, help="views in the strip")
-    p.add_argument("--image", type=Path, default=output_dir("img", "demo.png"))
-    p.add_argument("--out-dir", type=Path, default=None, help="where the result JSON goes (default runs/results)")
-    args = p.parse_args(argv)
-    if args.frames < 1 or args.steps < 1:
-        p.error(f"--frames {args.frames} and --steps {args.steps} must be at least 1")
-    policy = shipped_teacher(args.object) if args.policy == "auto" else None if args.policy == "scripted" \
-        else Path(args.policy)
-    if policy is not None and not policy.is_file():
-        raise ConfigError(f"--policy {policy}: no such file (give a teacher checkpoint, 'scripted' or 'auto')")
+def demo_policy(policy: str, obj: str) -> Path | None:
+    """The teacher file ``policy`` names: ``auto`` the object's teacher in models/ (None if there is none),
+    ``scripted`` None (the scripted grasp), else the path, which must exist."""
+    path = shipped_teacher(obj) if policy == "auto" else None if policy == "scripted" else Path(policy)
+    if path is not None and not path.is_file():
+        raise ConfigError(f"--policy {path}: no such file (give a teacher checkpoint, 'scripted' or 'auto')")
+    return path
+
+
+def run_demo(hand: str, obj: str, policy: str = "auto", steps: int = 300, frames: int = 5,
+             image: Path | None = None, out_dir: Path | None = None) -> dict:
+    """Drive ``hand`` on ``obj`` (``policy``: see :func:`demo_policy`; ``steps``: a policy's control steps), save the
+    ``frames`` views to ``image`` and write the ``demo`` result to ``out_dir``; returns its metrics."""
+    image = image or output_dir("img", "demo.png")
+    teacher = demo_policy(policy, obj)
     t0 = time.time()
-    pieces = decompose(args.object)
-    print(f"{args.object}: {len(pieces.paths)} convex pieces ({'cached' if pieces.cached else f'{pieces.seconds:.0f} s'})")
-    print(f"{args.hand} on the arm, driven by {policy or 'the scripted grasp'} (MuJoCo Warp compiles its kernels on "
+    pieces = decompose(obj)
+    print(f"{obj}: {len(pieces.paths)} convex pieces ({'cached' if pieces.cached else f'{pieces.seconds:.0f} s'})")
+    print(f"{hand} on the arm, driven by {teacher or 'the scripted grasp'} (MuJoCo Warp compiles its kernels on "
           "first use: a minute or two)")
-    if policy is None:
-        env, watch, metrics = scripted_demo(args.hand, args.object, args.frames)
+    if teacher is None:
+        env, watch, metrics = scripted_demo(hand, obj, frames)
     else:
-        env, watch, metrics = policy_demo(args.hand, args.object, policy, args.steps, args.frames)
+        env, watch, metrics = policy_demo(hand, obj, teacher, steps, frames)
     try:
-        image = save_png(watch.strip(), args.image)
+        saved = save_png(watch.strip(), image)
     except Exception as exc:  # no OpenGL here: the rollout and its result still stand
         print(f"image skipped, offscreen rendering failed: {type(exc).__name__}: {exc}")
-        image = None
-    metrics |= {"hand": args.hand, "object": args.object, "convex_pieces": len(pieces.paths),
-                "retarget": type(env.retargeters[0]).__name__,
-                "image": None if image is None else str(image)}
-    path = write_result("demo", f"{args.hand}-{args.object}", metrics, {"device": "cpu", "policy": args.policy},
-                        device="cpu", wall_s=time.time() - t0, out_dir=args.out_dir)
+        saved = None
+    metrics |= {"hand": hand, "object": obj, "convex_pieces": len(pieces.paths),
+                "retarget": type(env.retargeters[0]).__name__, "image": None if saved is None else str(saved)}
+    path = write_result("demo", f"{hand}-{obj}", metrics, {"device": "cpu", "policy": policy},
+                        device="cpu", wall_s=time.time() - t0, out_dir=out_dir)
     print(f"{'lifted' if metrics['lifted'] else 'not lifted'}: {metrics['longest_lift_steps']} lifted steps in a row "
           f"(a success takes {CRITERION_STEPS}), highest centre of mass {metrics['highest_com_z']} m, "
-          f"{metrics['env_steps_per_s']} control steps/s\nresult: {path}\nimage: {image}")
-
-
-if __name__ == "__main__":
-    run_command(main)
+          f"{metrics['env_steps_per_s']} control steps/s\nresult: {path}\nimage: {saved}")
+    return metrics

@@ -1,48 +1,45 @@
-"""``make publish FILES=...``: copy chosen local outputs into the published docs (the one way they change).
-
-    python tools/publish.py runs/results/teacher_eval-025_mug-20261224T120000.json runs/img/demo.png
+"""Copy chosen local outputs into the published docs (``crossdex publish``, the one way they change).
 
 A result JSON (checked: every field of docs/results-format.md) goes to docs/results/ under its own name and never
 replaces a different published file; an image goes to docs/img/, under its path below runs/img/ (so
 runs/img/hands/leap.png replaces docs/img/hands/leap.png). Every file is checked before any is copied.
-Afterwards ``make tables PUBLISH=1`` regenerates docs/results.md.
 """
 
 from __future__ import annotations
 
-import argparse
 import filecmp
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
-from crossdex.errors import CrossDexError, run_command
-from crossdex.paths import PUBLISHED_IMG_DIR, PUBLISHED_RESULTS_DIR, output_dir, repo_relative
+from crossdex import paths
+from crossdex.errors import CrossDexError
+from crossdex.paths import output_dir, repo_relative
 from crossdex.results import read_result
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".gif", ".mp4", ".webm")
 
 
 def destination(path: Path) -> Path:
-    """Where ``path`` is published; a :class:`CrossDexError` when it is not a result file or an image."""
+    """Where ``path`` is published (under ``crossdex.paths.PUBLISHED_RESULTS_DIR`` or ``PUBLISHED_IMG_DIR``); a
+    :class:`CrossDexError` when it is not a result file or an image."""
     if path.suffix == ".json":
         record = read_result(path)
         if str(record["commit"]).endswith("-dirty"):
             print(f"warning: {path} was measured with uncommitted changes (commit {record['commit']})")
-        return PUBLISHED_RESULTS_DIR / path.name
+        return paths.PUBLISHED_RESULTS_DIR / path.name
     if path.suffix.lower() in IMAGE_SUFFIXES:
         local = output_dir("img")
         inside = path.resolve().is_relative_to(local.resolve())
-        return PUBLISHED_IMG_DIR / (path.resolve().relative_to(local.resolve()) if inside else path.name)
+        return paths.PUBLISHED_IMG_DIR / (path.resolve().relative_to(local.resolve()) if inside else path.name)
     raise CrossDexError(f"{path}: cannot publish a {path.suffix or 'suffix-less'} file; valid: result .json, "
                         f"images {' '.join(IMAGE_SUFFIXES)}")
 
 
-def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("files", nargs="+", type=Path)
-    args = p.parse_args(argv)
+def publish(files: Sequence[Path]) -> list[Path]:
+    """Check every file, then copy each to its :func:`destination` (atomically); returns the destinations."""
     plan: list[tuple[Path, Path]] = []
-    for path in args.files:
+    for path in files:
         if not path.is_file():
             raise CrossDexError(f"{path}: no such file")
         dest = destination(path)
@@ -59,7 +56,4 @@ def main(argv: list[str] | None = None) -> None:
         shutil.copyfile(path, tmp)
         tmp.replace(dest)
         print(f"published {repo_relative(path)} -> {repo_relative(dest)}")
-
-
-if __name__ == "__main__":
-    run_command(main)
+    return [dest for _, dest in plan]

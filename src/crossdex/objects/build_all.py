@@ -1,30 +1,31 @@
-#!/usr/bin/env python
-"""Convex-decompose objects (CoACD) and sample their surface point clouds into the build cache, one object per
-worker process: the asset pack's YCB objects and those of the drop-in folder (docs/objects.md).
-
-    python tools/build_objects.py [--objects all|ycb5|a,b] [--jobs 2] [--force] [--method coacd|hull]
-
-Prints what it derived from each drop-in mesh, then per-object time and piece count; writes
-runs/results/objects_build-<n>objects-<date>.json. Cached objects (same parameters and mesh) are skipped, so an
-interrupted build resumes.
-"""
+"""Build many objects at once: convex pieces (CoACD) and surface point clouds into the build cache, one object per
+worker process, longest first, with a summary result JSON (``crossdex objects``)."""
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import multiprocessing
 import os
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 
-from crossdex.errors import CrossDexError
 from crossdex.objects.build import build_object
-from crossdex.objects.catalog import MassCfg, load_mesh, load_objects_cfg, object_info, resolve_objects
+from crossdex.objects.catalog import (DecomposeCfg, MassCfg, PointsCfg, load_mesh, load_objects_cfg, object_info,
+                                      resolve_objects)
 from crossdex.objects.decompose import mass_properties
 from crossdex.results import write_result
+
+
+@dataclass(frozen=True)
+class BuildPlan:
+    """The objects to build (longest first), with what settings, and a line per drop-in object."""
+
+    names: list[str]
+    decompose: DecomposeCfg
+    points: PointsCfg
+    described: list[str]
 
 
 def _describe(name: str, mass: MassCfg) -> str:
@@ -44,29 +45,25 @@ def _cost(name: str) -> float:
     return mesh.convex_hull.volume / max(mesh.volume, 1e-12)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--objects", default=None, help="all | ycb5 | comma-separated names (default: cfg)")
-    ap.add_argument("--jobs", type=int, default=2, help="worker processes (one object each)")
-    ap.add_argument("--force", action="store_true", help="ignore the cache")
-    ap.add_argument("--method", choices=["coacd", "hull"], default=None, help="override decompose.method")
-    ap.add_argument("--cfg", type=Path, default=None, help="objects config (default cfg/objects.yaml)")
-    ap.add_argument("--out", type=Path, default=None, help="summary folder (runs/results)")
-    args = ap.parse_args(argv)
-    try:
-        cfg = load_objects_cfg(args.cfg)
-        dcfg = cfg.decompose if args.method is None else dataclasses.replace(cfg.decompose, method=args.method)
-        names = resolve_objects(args.objects or cfg.objects)
-        names.sort(key=_cost, reverse=True)
-        described = [_describe(n, cfg.mass) for n in names if object_info(n).dropin]
-    except CrossDexError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    jobs = max(1, min(args.jobs, len(names)))
+def plan_build(objects: str | None = None, method: str | None = None, cfg_path: Path | None = None) -> BuildPlan:
+    """What :func:`build_objects` will build: ``objects`` (all | ycb5 | comma-separated; default the config's) with
+    the objects config ``cfg_path`` (default cfg/objects.yaml), ``method`` overriding its decompose method."""
+    cfg = load_objects_cfg(cfg_path)
+    dcfg = cfg.decompose if method is None else dataclasses.replace(cfg.decompose, method=method)
+    names = resolve_objects(objects or cfg.objects)
+    names.sort(key=_cost, reverse=True)
+    return BuildPlan(names, dcfg, cfg.points, [_describe(n, cfg.mass) for n in names if object_info(n).dropin])
+
+
+def build_objects(plan: BuildPlan, jobs: int = 2, force: bool = False, out: Path | None = None) -> int:
+    """Build ``plan``'s objects with ``jobs`` processes (cached ones are skipped unless ``force``), print each, write
+    an ``objects_build`` result to ``out`` (default runs/results) unless all were cached; 1 if any failed, else 0."""
+    names, dcfg = plan.names, plan.decompose
+    jobs = max(1, min(jobs, len(names)))
     # One OpenMP thread per worker (set before the workers import coacd); quiet CoACD.
     os.environ["OMP_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // jobs))
-    if described:
-        print("\n".join(described), flush=True)
+    if plan.described:
+        print("\n".join(plan.described), flush=True)
     print(f"decomposing {len(names)} objects with {jobs} processes, method {dcfg.method}", flush=True)
 
     t0 = time.perf_counter()
@@ -76,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     failed: dict[str, str] = {}
     # Spawned, not forked, workers: a fork of a process in which CoACD's OpenMP threads have run can hang in CoACD.
     with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(build_object, n, dcfg, cfg.points, args.force): n for n in names}
+        futures = {pool.submit(build_object, n, dcfg, plan.points, force): n for n in names}
         for fut in as_completed(futures):
             name = futures[fut]
             try:
@@ -108,11 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     if pieces and len(cached) == len(pieces):  # keep the measured summary of the run that built them
         print("everything was cached: summary not written (use --force to rebuild and time)")
     elif pieces:
-        out = write_result("objects_build", f"{len(pieces)}objects", metrics, {"params": dataclasses.asdict(dcfg)},
-                           device="cpu", wall_s=wall, out_dir=args.out)
-        print(f"summary -> {out}")
+        path = write_result("objects_build", f"{len(pieces)}objects", metrics, {"params": dataclasses.asdict(dcfg)},
+                            device="cpu", wall_s=wall, out_dir=out)
+        print(f"summary -> {path}")
     return 1 if failed else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

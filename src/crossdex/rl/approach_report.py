@@ -1,27 +1,19 @@
-"""How far does a policy get towards a grasp? Runs a checkpoint deterministically from the rest pose (or from the
-captured start states) and reports per hand: how close the fingertips and the palm came to the object, for how
-many steps they were "near" (the reward's r_height condition), how high the object went, where the palm was
-at ``--pose-step`` (offset from the object's centre, world frame, and the palm normal's z: -1 is facing down) and
-how far the fingers had closed (the actuated joints projected on the scripted grasp's open -> closed motion:
-0 open, 1 the closed power grasp; its mean while near and its highest), and how freely the arm can move the palm at
-the start and at ``--pose-step`` (the smallest singular value of the palm's linear Jacobian, m per rad: small near
-a singular pose, as the stretched-out rest pose is).
+"""How far does a policy get towards a grasp? A deterministic rollout of a checkpoint from the rest pose (or from
+the captured start states), per hand: how close the fingertips and the palm came to the object, for how many steps
+they were "near" (the reward's r_height condition), how high the object went, where the palm was at the pose step
+(offset from the object's centre, world frame, and the palm normal's z: -1 is facing down), how far the fingers had
+closed (the actuated joints projected on the scripted grasp's open -> closed motion: 0 open, 1 the closed power
+grasp) and how freely the arm can move the palm (the smallest singular value of the palm's linear Jacobian).
 
-``--script-finish STEP`` asks whether the policy's own approach is graspable: from control step STEP the script
-takes over each env where the policy left it, closes the hand (the power grasp, the arm held) and lifts the palm
-straight up by the height the object still needs, and the report adds each hand's success and highest H.
-
-    python tools/approach_report.py --ckpt runs/<run>/model_<iter>.pt --envs-per-hand 8 --steps 300
-
-Each env is followed until its first episode ends. Writes ``docs/results/approach_report-<object>-<date>.json``.
+With a finish step the script takes over each env where the policy left it, closes the hand (the arm held) and lifts
+the palm straight up by the height the object still needs, and the report adds each hand's success and highest H.
+Each env is followed until its first episode ends.
 """
 
 from __future__ import annotations
 
-import argparse
 import time
 
-import crossdex  # noqa: F401  (first: it picks the headless GL backend before mujoco is imported)
 import mujoco
 import numpy as np
 import torch
@@ -30,10 +22,8 @@ from crossdex.envs import GraspEnv
 from crossdex.envs.actions import unscale_from_limits
 from crossdex.envs.grasp_env import NUM_ARM
 from crossdex.envs.rewards import near_object
-from crossdex.envs.start_states import start_stages_option
-from crossdex.errors import run_command
 from crossdex.grasps.scripted import grasp_hand_actions
-from crossdex.rl.rollout_cli import add_rollout_args, report_per_hand, rollout_inputs
+from crossdex.rl.rollout_report import Rollout, RolloutSettings, report_per_hand
 from crossdex.scene.ik import reach
 
 CLOSE_STEPS, LIFT_STEPS = 40, 120  # the scripted finish: close with the arm held, then lift over half, then hold
@@ -187,36 +177,23 @@ def rollout_approach(env: GraspEnv, policy, steps: int, pose_step: int, finish_s
     return out
 
 
-def main(argv: list[str] | None = None) -> dict:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_rollout_args(p, envs_per_hand=8)
-    p.add_argument("--pose-step", type=int, default=100, help="the step at which the palm pose is reported")
-    p.add_argument("--from-start-states", action="store_true", help="start from the captured start states")
-    p.add_argument("--start-stages", default=None,
-                   help="with --from-start-states: the captured stages to start from (comma-separated; reach, "
-                        "approach, pregrasp, grasp; default pregrasp,grasp)")
-    p.add_argument("--script-finish", type=int, default=None, metavar="STEP",
-                   help="from this step the script closes the hand where the policy left it and lifts")
-    args = p.parse_args(argv)
+def check_finish_step(steps: int, pose_step: int, finish_step: int | None) -> None:
+    """A ValueError unless ``pose_step`` lies in the rollout and a scripted finish from ``finish_step`` fits in."""
+    if not 1 <= pose_step <= steps:
+        raise ValueError(f"--pose-step {pose_step} must be in [1, --steps {steps}]")
+    if finish_step is not None and not 0 <= finish_step <= steps - CLOSE_STEPS - LIFT_STEPS:
+        raise ValueError(f"--script-finish {finish_step} must be in [0, --steps - {CLOSE_STEPS + LIFT_STEPS} = "
+                         f"{steps - CLOSE_STEPS - LIFT_STEPS}] so the close and the lift fit in")
+
+
+def approach_report(s: RolloutSettings, run: Rollout, pose_step: int = 100, finish_step: int | None = None,
+                    start_stages: tuple[str, ...] | None = None) -> dict:
+    """Roll ``run`` out (:func:`rollout_approach`) and write an ``approach_report`` result; ``start_stages``: the
+    captured stages ``run``'s env starts from (None: the rest pose). Returns its metrics."""
     t0 = time.time()
-    if not 1 <= args.pose_step <= args.steps:
-        p.error(f"--pose-step {args.pose_step} must be in [1, --steps {args.steps}]")
-    if args.script_finish is not None and not 0 <= args.script_finish <= args.steps - CLOSE_STEPS - LIFT_STEPS:
-        p.error(f"--script-finish {args.script_finish} must be in [0, --steps - {CLOSE_STEPS + LIFT_STEPS} = "
-                f"{args.steps - CLOSE_STEPS - LIFT_STEPS}] so the close and the lift fit in")
-    try:
-        stages = start_stages_option(args.start_stages, args.from_start_states)
-    except ValueError as exc:
-        p.error(str(exc))
-    ckpt, hands, env, policy = rollout_inputs(p, args, start_state_fraction=1.0 if args.from_start_states else 0.0,
-                                              start_state_stages=stages)
-    per_hand = rollout_approach(env, policy, args.steps, args.pose_step, args.script_finish)
-    return report_per_hand("approach_report", args, ckpt, env, hands, per_hand, t0, pose_step=args.pose_step,
-                           from_start_states=args.from_start_states, script_finish=args.script_finish,
-                           start_state_stages=None if stages is None else list(stages),
+    per_hand = rollout_approach(run.env, run.policy, s.steps, pose_step, finish_step)
+    return report_per_hand("approach_report", s, run, per_hand, t0, pose_step=pose_step,
+                           from_start_states=start_stages is not None, script_finish=finish_step,
+                           start_state_stages=None if start_stages is None else list(start_stages),
                            finish_phases={"close_steps": CLOSE_STEPS, "lift_steps": LIFT_STEPS},
-                           success_steps=int(env.success_steps))
-
-
-if __name__ == "__main__":
-    run_command(main)
+                           success_steps=int(run.env.success_steps))
