@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    from crossdex.rl.start_state_options import StartStateOptions
+
+T = TypeVar("T")
 
 
 class UsageError(Exception):
@@ -23,6 +28,13 @@ def usage_errors(*kinds: type[BaseException]) -> Iterator[None]:
         yield
     except kinds or (CrossDexError,) as exc:
         raise UsageError(str(exc)) from None
+
+
+def from_args(cls: type[T], args: argparse.Namespace, **given: Any) -> T:
+    """Settings dataclass ``cls`` from the options of its fields' names, ``given`` in place of (or besides) them."""
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+    names = [f.name for f in fields if f.name not in given and hasattr(args, f.name)]
+    return cls(**{n: getattr(args, n) for n in names}, **given)
 
 
 def default_device() -> str:
@@ -118,7 +130,7 @@ def add_start_state_args(p: argparse.ArgumentParser) -> None:
                    help="the final evaluation starts every episode from a captured state (a diagnostic)")
 
 
-def start_state_options(args: argparse.Namespace) -> Any:
+def start_state_options(args: argparse.Namespace) -> StartStateOptions:
     """The :class:`StartStateOptions` of :func:`add_start_state_args`'s flags (a bad stage is a usage error)."""
     from crossdex.envs.start_states import parse_stages
     from crossdex.rl.start_state_options import StartStateOptions
@@ -128,7 +140,3 @@ def start_state_options(args: argparse.Namespace) -> Any:
     except ValueError as exc:
         raise UsageError(f"--start-stages: {exc}") from None
     return StartStateOptions(args.start_state_fraction, stages, args.eval_from_start_states)
-
-
-def add_results_dir(p: argparse.ArgumentParser, help: str | None = None) -> None:
-    p.add_argument("--results-dir", type=Path, default=None, help=help)

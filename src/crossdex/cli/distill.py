@@ -17,8 +17,8 @@ import argparse
 from pathlib import Path
 
 from crossdex.cli.common import (add_episodes_argument, add_eval_rules_argument, add_start_state_args,
-                                 add_stop_at_argument, default_device, positive_int, start_state_options,
-                                 usage_errors)
+                                 add_stop_at_argument, default_device, from_args, positive_int,
+                                 start_state_options, usage_errors)
 from crossdex.errors import ConfigError
 from crossdex.rl.evaluate import parse_eval_rules
 from crossdex.rl.train_student import StudentSettings, distill
@@ -53,13 +53,7 @@ def settings(args: argparse.Namespace) -> StudentSettings:
     start_states = start_state_options(args)
     with usage_errors(ConfigError):
         eval_rules = tuple(parse_eval_rules(args.eval_rules))
-    return StudentSettings(
-        objects=args.objects, hands=args.hands, envs=args.envs, iters=args.iters, device=args.device,
-        seed=args.seed, experts=args.experts, teacher_runs=args.teacher_runs, run_dir=args.run_dir,
-        resume=args.resume, time_limit=args.time_limit, stop_at=args.stop_at, save_interval=args.save_interval,
-        eval_episodes=args.eval_episodes, eval_envs=args.eval_envs, eval_hands=args.eval_hands,
-        eval_rules=eval_rules, teacher_eval=args.teacher_eval, allow_standin_retarget=args.allow_standin_retarget,
-        start_states=start_states, results_dir=args.results_dir)
+    return from_args(StudentSettings, args, eval_rules=eval_rules, start_states=start_states)
 
 
 def run(args: argparse.Namespace) -> dict:

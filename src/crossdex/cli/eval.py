@@ -18,7 +18,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from crossdex.cli.common import add_episodes_argument, add_overrides, default_device, positive_int, usage_errors
+from crossdex.cli.common import (add_episodes_argument, add_overrides, default_device, from_args, positive_int,
+                                 usage_errors)
 from crossdex.envs.config import OWN_START, SUCCESS_RULES, start_settings
 from crossdex.envs.start_states import start_stages_option
 from crossdex.errors import CrossDexError
@@ -58,8 +59,4 @@ def run(args: argparse.Namespace) -> dict:
         start_settings(args.start)
         env_overrides = env_overrides_option(args.env, "--hands, --object, --envs-per-hand, --seed, "
                                                        "--from-start-states or --start-stages")
-    return evaluate_checkpoint(EvalSettings(
-        ckpt=args.ckpt, hands=args.hands, object=args.object, envs_per_hand=args.envs_per_hand,
-        episodes=args.episodes, device=args.device, seed=args.seed,
-        allow_standin_retarget=args.allow_standin_retarget, start_stages=stages, success_rule=args.success_rule,
-        start=args.start, env_overrides=env_overrides, results_dir=args.results_dir))
+    return evaluate_checkpoint(from_args(EvalSettings, args, start_stages=stages, env_overrides=env_overrides))

@@ -26,8 +26,8 @@ import argparse
 from pathlib import Path
 
 from crossdex.cli.common import (add_episodes_argument, add_eval_rules_argument, add_overrides, add_start_state_args,
-                                 add_stop_at_argument, default_device, positive_int, start_state_options,
-                                 usage_errors)
+                                 add_stop_at_argument, default_device, from_args, positive_int,
+                                 start_state_options, usage_errors)
 from crossdex.rl.baselines import method_names
 from crossdex.rl.env_settings import env_overrides_option
 from crossdex.rl.evaluate import parse_eval_rules
@@ -69,13 +69,7 @@ def settings(args: argparse.Namespace) -> FinetuneSettings:
     with usage_errors():
         eval_rules = tuple(parse_eval_rules(args.eval_rules))
         env = env_overrides_option(args.env, "--hand, --object, --envs, --seed or --start-state-fraction")
-    return FinetuneSettings(
-        hand=args.hand, from_ckpt=args.from_ckpt, object=args.object, method=args.method, kl_coef=args.kl_coef,
-        iters=args.iters, envs=args.envs, device=args.device, seed=args.seed, run_dir=args.run_dir,
-        resume=args.resume, time_limit=args.time_limit, stop_at=args.stop_at, save_interval=args.save_interval,
-        eval_episodes=args.eval_episodes, eval_rules=eval_rules, eval_envs=args.eval_envs,
-        allow_standin_retarget=args.allow_standin_retarget, env=env, start_states=start_states,
-        results_dir=args.results_dir)
+    return from_args(FinetuneSettings, args, eval_rules=eval_rules, env=env, start_states=start_states)
 
 
 def run(args: argparse.Namespace) -> dict:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from crossdex.cli.common import UsageError, step_list
+from crossdex.cli.common import UsageError, from_args, step_list
 from crossdex.cli.grasps import add_grasp_args, grasp_args
 from crossdex.grasps.check import GraspCheckSettings, grasp_check
 
@@ -48,9 +48,4 @@ def run(args: argparse.Namespace) -> dict:
     hands, scene_overrides, scene = grasp_args(args)
     if args.action_noise < 0:
         raise UsageError(f"--action-noise {args.action_noise} must be >= 0")
-    return grasp_check(GraspCheckSettings(
-        object=args.object, hands=hands, set_backs=args.set_backs, copies=args.copies, device=args.device,
-        scene=scene, scene_overrides=scene_overrides, allow_standin_retarget=args.allow_standin_retarget,
-        approach=args.approach, hand_pose=args.hand_pose, hold_steps=args.hold_steps, action_noise=args.action_noise,
-        noise_on=args.noise_on, seed=args.seed, lift_extra=args.lift_extra, grasp_height=args.grasp_height,
-        contacts_at=args.contacts_at, results_dir=args.results_dir))
+    return grasp_check(from_args(GraspCheckSettings, args, hands=hands, scene=scene, scene_overrides=scene_overrides))

@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from crossdex.cli.common import positive_int
+from crossdex.cli.common import from_args, positive_int
 from crossdex.errors import CrossDexError
 from crossdex.retarget.objectives import OBJECTIVES
 from crossdex.retarget.optimizer import SOLVERS
@@ -47,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    settings = RetargetSettings(**{k: v for k, v in vars(args).items() if k != "command"})
+    settings = from_args(RetargetSettings, args)
     try:
         train_nets(settings)
     except CrossDexError as exc:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from crossdex.cli.common import default_device, usage_errors
+from crossdex.cli.common import default_device, from_args, usage_errors
 from crossdex.rl.rollout_report import Rollout, RolloutSettings, open_rollout
 
 
@@ -23,8 +23,7 @@ def add_rollout_args(p: argparse.ArgumentParser, envs_per_hand: int) -> None:
 
 
 def rollout_settings(args: argparse.Namespace) -> RolloutSettings:
-    return RolloutSettings(args.ckpt, args.hands, args.envs_per_hand, args.steps, args.device, args.seed,
-                           args.allow_standin_retarget, args.results_dir)
+    return from_args(RolloutSettings, args)
 
 
 def rollout(s: RolloutSettings, **env_keys: Any) -> Rollout:

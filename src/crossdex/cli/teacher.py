@@ -16,8 +16,8 @@ import argparse
 from pathlib import Path
 
 from crossdex.cli.common import (UsageError, ablations, add_episodes_argument, add_eval_rules_argument,
-                                 add_method_args, add_overrides, add_stop_at_argument, default_device, positive_int,
-                                 usage_errors)
+                                 add_method_args, add_overrides, add_stop_at_argument, default_device, from_args,
+                                 positive_int, usage_errors)
 from crossdex.config import parse_overrides
 from crossdex.envs.config import OWN_START
 from crossdex.errors import ConfigError
@@ -86,16 +86,8 @@ def settings(args: argparse.Namespace) -> TeacherSettings:
         eval_starts = parse_eval_starts(args.eval_starts)
         env, scene, ppo = run_overrides(args.recipe, args.start, parse_overrides(args.env, "--env"),
                                         parse_overrides(args.scene, "--scene"), parse_overrides(args.ppo, "--ppo"))
-    s = TeacherSettings(
-        object=args.object, hands=args.hands, envs=args.envs, iters=args.iters, device=args.device, seed=args.seed,
-        run_dir=args.run_dir, resume=args.resume, init_from=args.init_from, time_limit=args.time_limit,
-        stop_at=args.stop_at, save_interval=args.save_interval,
-        resume_with_new_settings=args.resume_with_new_settings, eval_episodes=args.eval_episodes,
-        eval_envs=args.eval_envs, eval_hands=args.eval_hands, eval_rules=tuple(eval_rules),
-        eval_starts=tuple(eval_starts), allow_standin_retarget=args.allow_standin_retarget,
-        action_mode=args.action_mode, recipe=args.recipe, start=args.start, env=env, scene=scene, ppo=ppo,
-        method=args.method, ablations=ablations(args), results_dir=args.results_dir, record=args.record,
-        record_steps=args.record_steps, dist_backend=args.dist_backend, dump_rank_state=args.dump_rank_state)
+    s = from_args(TeacherSettings, args, eval_rules=tuple(eval_rules), eval_starts=tuple(eval_starts), env=env,
+                  scene=scene, ppo=ppo, ablations=ablations(args))
     check_names(s)
     return s
 

@@ -38,6 +38,7 @@ from crossdex.rl.config import load_train_cfg
 from crossdex.rl.evaluate import evaluate_outcomes, evaluation_episodes
 from crossdex.rl.env_settings import (checkpoint_env, env_from_settings, env_infos, inherited_overrides,
                                       saved_env_settings, with_env_overrides)
+from crossdex.rl.run_settings import RunSettings
 from crossdex.rl.runner import CrossDexRunner, training_seconds
 from crossdex.rl.start_state_options import StartStateOptions
 from crossdex.rl.train_teacher import check_resumed_settings, latest_checkpoint
@@ -71,8 +72,8 @@ class FinetuneRunner(CrossDexRunner):
         super().save(path, {"finetune": self.finetune_infos, **(infos or {})})
 
 
-@dataclass(frozen=True)
-class FinetuneSettings:
+@dataclass(frozen=True, kw_only=True)
+class FinetuneSettings(RunSettings):
     """One finetuning run (``crossdex finetune``'s options); ``kl_coef`` None: cfg/finetune.yaml's, ``iters`` None:
     its ``iterations``; ``env``: overrides of the pretrained env's settings, checked."""
 
@@ -83,20 +84,9 @@ class FinetuneSettings:
     kl_coef: float | None = None
     iters: int | None = None
     envs: int = 8192
-    device: str = "cpu"
-    seed: int = 0
-    run_dir: Path | None = None
-    resume: bool = False
-    time_limit: float | None = None
-    stop_at: float | None = None
-    save_interval: int | None = None
-    eval_episodes: int | None = None
     eval_rules: tuple[str, ...] = ("consecutive",)
-    eval_envs: int | None = None
-    allow_standin_retarget: bool = False
     env: dict[str, Any] = field(default_factory=dict)
     start_states: StartStateOptions = StartStateOptions()
-    results_dir: Path | None = None
 
 
 def resolve_method(method: str | None, saved_env: dict | None, path: Path | None) -> str:

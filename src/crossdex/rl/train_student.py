@@ -24,6 +24,7 @@ from crossdex.results import write_result
 from crossdex.rl.checkpoint import load_checkpoint, newest_checkpoint
 from crossdex.rl.dagger import DaggerTrainer, load_dagger_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_by_object, evaluation_episodes
+from crossdex.rl.run_settings import RunSettings
 from crossdex.rl.runner import training_seconds
 from crossdex.rl.experts import SHARED_ENV_KEYS, ExpertSet, find_experts
 from crossdex.rl.env_settings import env_from_settings, inherited_overrides, saved_env_settings, settings_difference
@@ -31,31 +32,22 @@ from crossdex.rl.start_state_options import StartStateOptions
 from crossdex.rl.train_teacher import evaluation_hands
 
 
-@dataclass(frozen=True)
-class StudentSettings:
-    """One distillation run (``crossdex distill``'s options)."""
+@dataclass(frozen=True, kw_only=True)
+class StudentSettings(RunSettings):
+    """One distillation run (``crossdex distill``'s options): objects and hands, the teachers (an object ->
+    checkpoint YAML, a folder of teacher runs), the evaluation (hands, rules, the teachers scored too) and start
+    states."""
 
     objects: str = "ycb5"
     hands: str = "train"
     envs: int = 8192
     iters: int = 1000
-    device: str = "cpu"
-    seed: int = 0
     experts: Path | None = None
     teacher_runs: Path | None = None
-    run_dir: Path | None = None
-    resume: bool = False
-    time_limit: float | None = None
-    stop_at: float | None = None
-    save_interval: int | None = None
-    eval_episodes: int | None = None
-    eval_envs: int | None = None
     eval_hands: str = "train+test"
     eval_rules: tuple[str, ...] = ("consecutive",)
     teacher_eval: bool = True
-    allow_standin_retarget: bool = False
     start_states: StartStateOptions = StartStateOptions()
-    results_dir: Path | None = None
 
 
 def _env_settings(checkpoints: dict[str, Path]) -> tuple[dict, dict]:

@@ -31,6 +31,7 @@ from crossdex.rl.config import load_recipe, load_train_cfg
 from crossdex.rl.evaluate import check_evaluated, evaluate_outcomes, evaluation_episodes
 from crossdex.rl.recording import image_strip, rollout, write_mcap
 from crossdex.rl.env_settings import saved_env_settings, settings_difference, settings_infos
+from crossdex.rl.run_settings import RunSettings
 from crossdex.rl.runner import CrossDexRunner, training_seconds
 from crossdex.scene.config import SceneCfg, load_scene_cfg
 
@@ -40,8 +41,8 @@ def latest_checkpoint(run_dir: Path) -> Path | None:
     return newest_checkpoint(run_dir, "model")
 
 
-@dataclass(frozen=True)
-class TeacherSettings:
+@dataclass(frozen=True, kw_only=True)
+class TeacherSettings(RunSettings):
     """One teacher run (``crossdex teacher``'s options; docs/training.md's table says what each does). ``env``,
     ``scene`` and ``ppo`` are the overrides as applied: the recipe's, the start's and the run's own
     (:func:`run_overrides`); ``ablations`` the ablation knobs set (``--k``, ``--objective``, ...)."""
@@ -50,21 +51,11 @@ class TeacherSettings:
     hands: str = "train"
     envs: int = 8192
     iters: int = 1000
-    device: str = "cpu"
-    seed: int = 0
-    run_dir: Path | None = None
-    resume: bool = False
     init_from: Path | None = None
-    time_limit: float | None = None
-    stop_at: float | None = None
-    save_interval: int | None = None
     resume_with_new_settings: bool = False
-    eval_episodes: int | None = None
-    eval_envs: int | None = None
     eval_hands: str = "train+test"
     eval_rules: tuple[str, ...] = ("consecutive", "forced_lift")
     eval_starts: tuple[str, ...] = (OWN_START, "official")
-    allow_standin_retarget: bool = False
     action_mode: str = "eigengrasp"
     recipe: str | None = None
     start: str = OWN_START
@@ -73,7 +64,6 @@ class TeacherSettings:
     ppo: dict[str, Any] = field(default_factory=dict)
     method: str | None = None
     ablations: dict[str, str] = field(default_factory=dict)
-    results_dir: Path | None = None
     record: bool = True
     record_steps: int | None = None
     dist_backend: str | None = None
