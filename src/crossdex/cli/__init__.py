@@ -16,6 +16,9 @@ from typing import Any
 
 from crossdex.cli.common import UsageError
 
+DESCRIPTION = ("Cross-embodiment dexterous grasping with reinforcement learning on MuJoCo Warp: one subcommand per "
+               "task. 'crossdex SUB --help' shows a subcommand's options; 'python -m crossdex.cli SUB ...' is the "
+               "same command where the console script is not installed.")
 # subcommand -> (module of crossdex.cli, one-line description), in the order --help lists them
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("demo", "one hand on the arm lifts the mug on the CPU, drawn as a strip"),
@@ -47,8 +50,7 @@ def command_module(name: str) -> ModuleType:
 def build_parser(command: str | None = None) -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
     """The ``crossdex`` parser and its subparsers; only ``command``'s gets its arguments (the others' are not needed
     to list them, and importing every subcommand's library would take seconds)."""
-    parser = argparse.ArgumentParser(prog="crossdex", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(prog="crossdex", description=DESCRIPTION)
     subs = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     parsers = {}
     for name, (_, help) in COMMANDS.items():
