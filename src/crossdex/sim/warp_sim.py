@@ -23,6 +23,7 @@ import warp as wp
 
 
 _STREAMS: dict[int, torch.cuda.Stream] = {}
+_WARP_STREAMS: dict[int, wp.Stream] = {}  # Warp's handle of each, kept for the process (shared_warp_stream)
 
 # Bits of MuJoCo Warp's per-world ``Data.overflow``: a full buffer (contacts or constraints were dropped) versus a
 # solver that stopped at its iteration limit (the step is still valid, only less converged).
@@ -42,6 +43,18 @@ def shared_cuda_stream(ordinal: int) -> torch.cuda.Stream:
         _STREAMS[ordinal] = torch.cuda.Stream(device=ordinal)
         torch.cuda.set_stream(_STREAMS[ordinal])
     return _STREAMS[ordinal]
+
+
+def shared_warp_stream(ordinal: int) -> wp.Stream:
+    """Warp's handle of :func:`shared_cuda_stream`, one per device for the whole process.
+
+    A Warp stream made from a foreign handle registers that handle with Warp and unregisters it when it is freed,
+    whatever other Warp streams wrap it; one per model would leave the models of a later env with a handle Warp no
+    longer knows once an earlier env is freed ("Warp error: unknown stream" when a step graph is captured).
+    """
+    if ordinal not in _WARP_STREAMS:
+        _WARP_STREAMS[ordinal] = wp.stream_from_torch(shared_cuda_stream(ordinal))
+    return _WARP_STREAMS[ordinal]
 
 
 class WarpSim:
@@ -66,7 +79,7 @@ class WarpSim:
         self._inline = False  # inside an outer capture (inline_kernels): kernels launch one by one
         self._passed = False  # kernel_pass ran (it may have changed the data)
         if not self.wp_device.is_cpu:
-            self._torch_stream = wp.stream_from_torch(shared_cuda_stream(self.wp_device.ordinal))
+            self._torch_stream = shared_warp_stream(self.wp_device.ordinal)
             # own_stream: this model's graphs run on a stream of their own, ordered after torch's work and joined
             # back into it (step(join=False) + join() lets several models' kernels overlap on one GPU).
             self._stream = wp.Stream(self.wp_device) if own_stream else self._torch_stream
