@@ -92,3 +92,18 @@ def test_library_modules_import_no_argparse(tmp_path):
     (tmp_path / "pkg" / "cli" / "ok.py").write_text("import argparse\n")
     (tmp_path / "pkg" / "lib.py").write_text("def f():\n    from argparse import Namespace\n")
     assert argparse_importers(tmp_path / "pkg", tmp_path / "pkg" / "cli") == ["lib.py"]
+
+
+def test_the_makefile_and_the_offline_scripts_run_existing_subcommands():
+    """The Makefile and tools/offline start the project's commands as ``crossdex SUB`` or ``python -m crossdex.cli
+    SUB`` with a subcommand that exists (a library module run with ``-m`` would do nothing), and only tools/ scripts
+    that exist."""
+    root = SRC.parents[1]
+    for path in [root / "Makefile", *sorted((root / "tools" / "offline").glob("*.sh"))]:
+        text = path.read_text()
+        for module, sub in re.findall(r"-m (crossdex[\w.]*) ?([\w-]*)", text):
+            assert module == "crossdex.cli" and sub in COMMANDS, (path.name, module, sub)
+        for sub in re.findall(r"/crossdex ([\w-]+)", text):
+            assert sub in COMMANDS, (path.name, sub)
+        for script in re.findall(r"\btools/[\w/]+\.(?:py|sh)\b", text):
+            assert (root / script).is_file(), (path.name, script)

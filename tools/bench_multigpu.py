@@ -1,7 +1,7 @@
 """Multi-GPU scaling of teacher training: PPO samples/s at ``--envs`` envs per GPU on 1..N GPUs.
 
 Each GPU count is one ``torchrun --nproc_per_node=<g>`` of this script (``--worker``): every rank builds the
-teacher env and rsl-rl runner exactly as ``train_teacher`` does (no logs, no checkpoints), trains ``--warmup``
+teacher env and rsl-rl runner exactly as ``crossdex teacher`` does (no logs, no checkpoints), trains ``--warmup``
 iterations (kernel JIT, CUDA graph capture), then times ``--iters`` iterations between two barriers. Weak
 scaling: the per-rank batch (and so the mini-batch count) stays the same. One ``multigpu_bench`` JSON per count:
 ``efficiency`` = (samples/s per GPU) / (samples/s on 1 GPU).

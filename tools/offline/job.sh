@@ -59,7 +59,7 @@ if [ "$mode" = eval ]; then  # CKPT on every hand, once per success rule (comma-
   NAME=$1; CK=$2; RULES=$3; shift 3; RES_DIR=$node/results/$NAME; mkdir -p $RES_DIR
   failed=0
   for rule in ${RULES//,/ }; do
-    timeout ${HARD:-0} python3 -m crossdex.rl.checkpoint_eval --ckpt $CK --results-dir $RES_DIR --success-rule $rule \
+    timeout ${HARD:-0} python3 -m crossdex.cli eval --ckpt $CK --results-dir $RES_DIR --success-rule $rule \
       "$@" > $logs/eval-$NAME-$rule.log 2>&1
     rc=$?; [ $failed = 0 ] && failed=$rc
     echo "[$NAME] eval $rule rc=$rc"; grep -E "Error|success|result" $logs/eval-$NAME-$rule.log | tail -4

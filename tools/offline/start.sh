@@ -5,12 +5,12 @@
 # (docs/offline.md). Returns at once: follow them with tools/offline/watch.sh, collect their outputs with
 # tools/offline/gather.sh.
 # usage: STOP_IN=s | DEADLINE=time  [OBJS="006_mustard_bottle 031_spoon"] [...] bash tools/offline/start.sh [train args]
-#   STOP_IN  seconds from now at which every teacher stops training (train_teacher --stop-at), however long its
+#   STOP_IN  seconds from now at which every teacher stops training (crossdex teacher --stop-at), however long its
 #            kernels take to compile; DEADLINE instead: a time as date -d reads it ("13:40", "2026-12-24 13:40 UTC")
 #   EVAL_S   seconds after the deadline a job may take to evaluate and pack before it is killed (default 900)
 #   OBJS     one teacher each (ENVS, default 8192 envs, fresh, evaluated on every hand after training); obj@tag is
 #            another teacher of obj (job obj-tag), e.g. OBJS="025_mug 025_mug@mt_raw_a"
-#   EXTRA_<name>="args": more train_teacher arguments for that job alone (its name with every character but letters
+#   EXTRA_<name>="args": more crossdex teacher arguments for that job alone (its name with every character but letters
 #            and digits as _; no spaces inside an argument), e.g. EXTRA_025_mug_mt_raw_a="--method mt_raw_a" (the
 #            last --recipe wins; a second --scene, --env or --ppo adds to the first)
 #   CKPTS=dir  checkpoints to copy into $NODE_DIR/ckpt-in: with INIT=1 a teacher whose slim checkpoint
