@@ -17,7 +17,7 @@
 #            <name>-model_N-slim.pt is there continues that run (--init-from: weights and iteration count, a fresh
 #            optimizer); distill and finetune take teachers from there when none was trained on the node
 #   EVAL_CKPT=path [EVAL_NAME=name]: also evaluate a checkpoint on every hand
-#   DISTILL=objs  also distil those objects' teachers into a student (DISTILL_ARGS: more train_student arguments)
+#   DISTILL=objs  also distil those objects' teachers into a student (DISTILL_ARGS: more crossdex distill arguments)
 #   FINETUNE="leap:025_mug leap:025_mug:no_pretrain": also finetune a hand from an object's teacher (no_pretrain: the
 #            comparison from scratch; FINETUNE_ARGS: more finetune arguments)
 #   THEN=s   DISTILL and FINETUNE wait for the teachers of OBJS to stop and then train for THEN seconds (without THEN
