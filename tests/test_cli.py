@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from crossdex.cli import COMMANDS, main
+from crossdex.cli import COMMANDS, main, parse
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "crossdex"
 CLI_DIR = SRC / "cli"
@@ -68,6 +68,12 @@ def test_bad_usage_names_the_subcommand(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["nope"])
     assert exit_.value.code == 2
+
+
+def test_options_abbreviate_as_before_but_not_where_options_are_passed_on():
+    assert parse(["tables", "--pub"])[0].publish  # argparse's abbreviations, as the commands took them
+    args, _ = parse(["teachers", "--objects", "box", "--object", "025_mug"])
+    assert args.objects == "box" and args.passed_on == ["--object", "025_mug"]  # a teacher's option, not --objects
 
 
 def argparse_importers(root: Path, allowed: Path) -> list[str]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
@@ -58,7 +59,9 @@ def build_parser(command: str | None = None) -> tuple[argparse.ArgumentParser, d
             parsers[name] = subs.add_parser(name, help=help, description=help)
             continue
         module = command_module(name)
-        sub = subs.add_parser(name, help=help, description=module.__doc__, allow_abbrev=False,
+        # a subcommand that passes options on takes no abbreviations: a teacher's --object is not its --objects
+        sub = subs.add_parser(name, help=help, description=module.__doc__,
+                              allow_abbrev=not getattr(module, "PASS_THROUGH", False),
                               formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(sub)
         parsers[name] = sub
@@ -72,8 +75,6 @@ def _command_of(argv: Sequence[str]) -> str | None:
 def parse(argv: Sequence[str] | None = None) -> tuple[argparse.Namespace, argparse.ArgumentParser]:
     """``argv`` (without the program name; default ``sys.argv[1:]``) parsed, and the subcommand's parser. Bad usage
     exits with status 2; a subcommand with ``PASS_THROUGH`` gets the options it does not know as ``passed_on``."""
-    import sys
-
     argv = list(sys.argv[1:] if argv is None else argv)
     command = _command_of(argv)
     parser, parsers = build_parser(command if command in COMMANDS else None)
