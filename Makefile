@@ -106,9 +106,9 @@ eval: $(STAMP)
 		$(if $(filter command line,$(origin OBJ)),--object $(OBJ),) $(if $(EPISODES),--episodes $(EPISODES),) $(ARGS)
 
 bench: $(STAMP)   # the headline: worlds in captured grasps of the mug (make start-states OBJ=025_mug first), step breakdown
-	$(BIN)/python tools/bench_env.py --device $(DEVICE) --object 025_mug --scenario grasp --breakdown \
+	$(BIN)/crossdex bench --device $(DEVICE) --object 025_mug --scenario grasp --breakdown \
 		$(if $(filter cpu,$(DEVICE)),--envs 16 --steps 20,--envs 8192,16384)
-	$(BIN)/python tools/bench_env.py --device $(DEVICE) $(if $(filter cpu,$(DEVICE)),--envs 16 --steps 20,)
+	$(BIN)/crossdex bench --device $(DEVICE) $(if $(filter cpu,$(DEVICE)),--envs 16 --steps 20,)
 	$(BIN)/python tools/bench_retarget.py
 	$(BIN)/python tools/bench_student.py --device $(DEVICE) $(if $(filter cpu,$(DEVICE)),--batch 64 --steps 2,)
 

@@ -1,4 +1,4 @@
-"""tools/bench_env.py writes an env_bench result with contact counts and, asked, a step breakdown (a smoke test on
+"""crossdex bench writes an env_bench result with contact counts and, asked, a step breakdown (a smoke test on
 the CPU, no timing asserted); the physics phase timer flattens MuJoCo Warp's trace and refuses the CPU."""
 
 from __future__ import annotations
@@ -6,15 +6,14 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import load_tool
-
+from crossdex.cli import main
 from crossdex.errors import ConfigError
 from crossdex.sim.phase_timing import flatten_trace, phase_times
 
 
 
 def test_bench_env_reports_contacts_and_a_breakdown(tmp_path):
-    paths = load_tool("bench_env").main(["--device", "cpu", "--envs", "8", "--hands", "allegro,ability", "--steps", "2",
+    paths = main(["bench", "--device", "cpu", "--envs", "8", "--hands", "allegro,ability", "--steps", "2",
                           "--warmup", "1", "--breakdown", "--results-dir", str(tmp_path)])
     record = json.loads(paths[0].read_text())
     m = record["metrics"]

@@ -72,7 +72,7 @@ def sync(env, device: str) -> None:
 
 def worker(args: argparse.Namespace) -> None:
     """One rank: the teacher's env and runner, warm-up, then ``--iters`` timed iterations."""
-    from bench_env import random_net  # tools/ is sys.path[0] for a script
+    from crossdex.bench.env_bench import random_net
 
     from crossdex.envs import GraspEnv, load_env_cfg
     from crossdex.rl.config import load_train_cfg

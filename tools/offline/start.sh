@@ -22,7 +22,7 @@
 #            comparison from scratch; FINETUNE_ARGS: more finetune arguments)
 #   THEN=s   DISTILL and FINETUNE wait for the teachers of OBJS to stop and then train for THEN seconds (without THEN
 #            they start at once and stop at the deadline: teachers brought in)
-#   BENCH="bench_env args": also a benchmark job (tools/bench_env.py; BENCH_AFTER=1: once every other job of this
+#   BENCH="crossdex bench args": also a benchmark job (BENCH_AFTER=1: once every other job of this
 #            start has ended, so that it measures the GPU alone); BENCH_STUDENT=1: the student's update
 #            (tools/bench_student.py); CHECK=1: the CUDA-graph step against the eager one (tools/check_step_graph.py)
 #   EPISODES (512) evaluation episodes per hand, SAVE (25) the checkpoint interval in iterations

@@ -38,6 +38,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "grasp-check": ("grasp_check", "can each hand lift an object with a scripted grasp?"),
     "start-states": ("start_states", "capture episode start states of the scripted grasp"),
     "render": ("render", "render each hand on the arm: runs/img/hands/<hand>.png and a montage"),
+    "bench": ("bench", "env steps/s of the grasp env and its physics, optionally a breakdown of a step"),
     "tables": ("tables", "the paper-shaped result tables from result JSONs"),
     "publish": ("publish", "copy chosen local result JSONs and images into the published docs"),
 }
