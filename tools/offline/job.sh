@@ -6,7 +6,7 @@
 #        [HARD=s] bash tools/offline/job.sh eval NAME CKPT RULES [crossdex eval args]
 #        [HARD=s] [ENVS=n] bash tools/offline/job.sh distill NAME OBJS [crossdex distill args]
 #        [HARD=s] [ENVS=n] [PRETRAINED=0] bash tools/offline/job.sh finetune NAME HAND OBJ [crossdex finetune args]
-#        bash tools/offline/job.sh bench|bench-student|check [bench_env|bench_student|check_step_graph args]
+#        bash tools/offline/job.sh bench|bench-student|check [crossdex bench|bench_student|check_step_graph args]
 # teacher: ENVS (8192) envs for MINUTES of training (HARD caps the whole process, evaluation included); results,
 # events and log in JOB_DIR/run-OBJ[-TAG].tgz, the newest checkpoint beside it (SLIM=1: the weights without the
 # optimizer state, OBJ[-TAG]-model_N-slim.pt, crossdex.rl.checkpoint.slim_checkpoint). Two teachers with different
@@ -24,7 +24,8 @@ mkdir -p "$dest" $logs $node/cache
 export PYTHONPATH=$node/site:$PWD/src CROSSDEX_ASSETS=$node/data/assets CROSSDEX_REFERENCE=$node/data/reference
 export CROSSDEX_CACHE=$node/cache CROSSDEX_COMMIT=${CROSSDEX_COMMIT:-$(tree_commit)}
 export WARP_CACHE_PATH=$node/kernels
-[ -d $node/data/cache ] && cp -rn $node/data/cache/. $node/cache/
+# the bundle's built files into the cache, one job at a time (jobs starting together would read half-copied files)
+[ -d $node/data/cache ] && flock $node/cache.lock cp -rn $node/data/cache/. $node/cache/
 command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
 slim() {  # checkpoint $1 -> $2 without its optimizer state (crossdex.rl.checkpoint.slim_checkpoint, ~1/3 the size)
   python3 -c "import sys; from crossdex.rl.checkpoint import slim_checkpoint; print(slim_checkpoint(*sys.argv[1:]))" \
@@ -50,8 +51,9 @@ for other in ${AFTER:-}; do
 done
 if [ "$mode" = bench ] || [ "$mode" = bench-student ] || [ "$mode" = check ]; then
   # line by line into JOB_DIR/<mode>.log (appended), so a job cut short still leaves what was measured
-  declare -A tools=([bench]=tools/bench_env.py [bench-student]=tools/bench_student.py [check]=tools/check_step_graph.py)
-  timeout ${HARD:-0} python3 -u ${tools[$mode]} --results-dir "$dest/results" "$@" 2>&1 \
+  case $mode in bench) cmd=(-m crossdex.cli bench);; bench-student) cmd=(tools/bench_student.py);;
+    check) cmd=(tools/check_step_graph.py);; esac
+  timeout ${HARD:-0} python3 -u "${cmd[@]}" --results-dir "$dest/results" "$@" 2>&1 \
     | grep --line-buffered -v Warning | tee -a "$dest/$mode.log" | tail -40
   exit "${PIPESTATUS[0]}"
 fi
