@@ -123,7 +123,7 @@ def test_a_pinch_closes_with_the_point_between_thumb_and_index_tips_at_the_objec
     g = env.groups[0]
     script = GraspScript(above_com=(0.13, 0.01, 0.2), hand_pose="pinch")
     grasp = arm_waypoints(env, 0, 0.0, script)[1][-1]  # arm joints at the closing waypoint
-    q = env.hand_joint_targets(0, g, grasp_hand_actions(env, "pinch")["closed"][None])[0]
+    q = env.hand_joint_targets(0, grasp_hand_actions(env, "pinch")["closed"][None])[0]
     m, d = g.mjm, mujoco.MjData(g.mjm)
     d.qpos[g.arm_qadr.numpy()], d.qpos[g.hand_qadr.numpy()] = grasp.numpy(), q.numpy()
     mujoco.mj_forward(m, d)

@@ -135,7 +135,7 @@ def test_raw_action_and_other_k_envs_start_from_eigengrasp_banks(captured, monke
     for i, g in enumerate(env.groups):
         sl, a = env.slices[i], env.actions[env.slices[i]]
         assert float(a.abs().max()) <= 1.0 and bool((a[:, 6 + g.num_dof:] == 0).all())
-        torch.testing.assert_close(env.hand_targets(i, g, a[:, 6:]), env.targets[i][:, 6:], atol=1e-5, rtol=0)
+        torch.testing.assert_close(env.hand_targets(i, a[:, 6:]), env.targets[i][:, 6:], atol=1e-5, rtol=0)
         assert float(a[:, 6:6 + g.num_dof].abs().sum()) > 0
     env = box_env(8, start_state_fraction=1.0, num_eigengrasps=3)
     assert env.actions.shape == (8, 9) and bool((env.actions[:, 6:] == 0).all())
@@ -152,7 +152,8 @@ def test_fraction_zero_never_uses_start_states(captured, monkeypatch):
 
 def test_missing_or_mismatched_start_states_are_clear_errors(tmp_path, monkeypatch):
     monkeypatch.setenv("CROSSDEX_CACHE", str(tmp_path))
-    with pytest.raises(AssetError, match="no start states for shadow on box.*capture_start_states.py"):
+    hint = "crossdex start-states --object box --hands shadow"
+    with pytest.raises(AssetError, match=f"no start states for shadow on box.*{hint}"):
         box_env(4, start_state_fraction=0.5)
     for hand in HANDS:
         path = start_states_path("box", hand)
@@ -354,7 +355,7 @@ def test_hand_closure_is_0_for_the_open_and_1_for_the_closed_power_grasp():
     acts = grasp_hand_actions(env)
     for name, expected in (("open", 0.0), ("closed", 1.0)):
         for i, g in enumerate(env.groups):
-            g.qpos[:, g.hand_qadr[g.driven_idx]] = env.hand_targets(i, g, acts[name][None])[0]
+            g.qpos[:, g.hand_qadr[g.driven_idx]] = env.hand_targets(i, acts[name][None])[0]
         closure = approach_report.hand_closure(env, approach_report.closure_lines(env))
         assert torch.allclose(closure, torch.full((env.num_envs,), expected), atol=1e-4)
 
@@ -445,8 +446,8 @@ def test_a_bank_is_refused_once_what_it_was_captured_from_changes(tmp_path, monk
     with open(hands / "allegro.yaml", "a") as f:
         f.write("# edited\n")
     monkeypatch.setattr(registry, "HANDS_DIR", hands)
-    with pytest.raises(AssetError, match=r"captured before cfg/hands/allegro\.yaml changed: run `python tools/"
-                                         r"capture_start_states\.py --object box --hands allegro`"):
+    with pytest.raises(AssetError, match=r"captured before cfg/hands/allegro\.yaml changed: run `crossdex "
+                                         r"start-states --object box --hands allegro`"):
         load_start_states("box", "allegro", nq, nq, 2, 4)
     save_start_states(states, start_states_path("box", "allegro"))  # a bank that records no inputs is read as is
     assert len(load_start_states("box", "allegro", nq, nq, 2, 4)) == n

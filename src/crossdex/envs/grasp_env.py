@@ -183,12 +183,12 @@ class GraspEnv(VecEnv):
         return self.layout.slice("student", "cloud")
 
     # ----------------------------------------------------------------------------------------- actions
-    def hand_targets(self, i: int, g: HandGroup, a_hand: torch.Tensor) -> torch.Tensor:
-        """Joint targets of hand group ``i`` (``g``)'s actuated joints for normalised hand actions ``a_hand``."""
+    def hand_targets(self, i: int, a_hand: torch.Tensor) -> torch.Tensor:
+        """Joint targets of hand group ``i``'s actuated joints for normalised hand actions ``a_hand``, unsmoothed."""
         return self.action_map.hand_targets(i, a_hand)
 
-    def hand_joint_targets(self, i: int, g: HandGroup, a_hand: torch.Tensor) -> torch.Tensor:
-        """Every hand joint's position that hand group ``i`` (``g``)'s normalised hand actions ask for."""
+    def hand_joint_targets(self, i: int, a_hand: torch.Tensor) -> torch.Tensor:
+        """Every hand joint's position (coupled ones included) that hand group ``i``'s hand actions ask for."""
         return self.action_map.hand_joint_targets(i, a_hand)
 
     def palm_jacobians(self) -> torch.Tensor:

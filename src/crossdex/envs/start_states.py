@@ -3,7 +3,7 @@ lifted (and, optionally, the hand on its way there: :data:`STAGE_NAMES`), as the
 
 An opt-in curriculum and a diagnostic (``start_state_fraction`` in cfg/env.yaml; not in the paper): a share of the
 resets start from one of these states instead of the arm's rest pose, so PPO sees "hold and lift" without first
-having to find a grasp. ``tools/capture_start_states.py`` captures them (:mod:`crossdex.grasps.capture`). One
+having to find a grasp. ``crossdex start-states`` captures them (:mod:`crossdex.grasps.capture`). One
 ``.npz`` per hand and object under ``<cache>/start_states/<object>/<hand>.npz``, read without pickle. A bank records
 the fingerprint of what it was captured from (:func:`bank_inputs`: the hand's YAML, URDFs and meshes, the object's
 mesh) and is refused once that differs; a bank without one (captured before banks recorded it) is read as it is.
@@ -106,7 +106,7 @@ def load_start_states(obj: str, hand: str, nq: int, nv: int, nu: int, num_action
     """The captured states of ``hand`` on ``obj`` (only those of ``stages``, :data:`STAGE_NAMES`, when given);
     clear errors when they are missing or do not fit the model (``num_actions=None``: actions of any width)."""
     path = start_states_path(obj, hand)
-    hint = f"run `python tools/capture_start_states.py --object {obj} --hands {hand}`"
+    hint = f"run `crossdex start-states --object {obj} --hands {hand}`"
     if not path.is_file():
         raise AssetError(f"no start states for {hand} on {obj} ({path}): {hint}")
     try:

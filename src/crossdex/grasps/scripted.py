@@ -173,7 +173,7 @@ def pinch_offset(env: GraspEnv, group: int) -> np.ndarray:
     the arm at its model pose (the offset is in the palm's frame, so the arm's pose does not matter)."""
     g = env.groups[group]
     closed = grasp_hand_actions(env, "pinch")["closed"].to(env.device)
-    q = env.hand_joint_targets(group, g, closed[None])[0]
+    q = env.hand_joint_targets(group, closed[None])[0]
     m, d = g.mjm, mujoco.MjData(g.mjm)
     d.qpos[g.hand_qadr.cpu().numpy()] = q.detach().cpu().numpy()
     mujoco.mj_forward(m, d)

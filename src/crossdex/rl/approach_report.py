@@ -44,7 +44,7 @@ def closure_lines(env: GraspEnv) -> list[tuple[torch.Tensor, torch.Tensor]]:
     acts = {k: v.to(env.device)[None] for k, v in grasp_hand_actions(env).items()}
     lines = []
     for i, g in enumerate(env.groups):
-        q_open, q_closed = env.hand_targets(i, g, acts["open"])[0], env.hand_targets(i, g, acts["closed"])[0]
+        q_open, q_closed = env.hand_targets(i, acts["open"])[0], env.hand_targets(i, acts["closed"])[0]
         lines.append((q_open, q_closed - q_open))
     return lines
 
