@@ -620,3 +620,22 @@ def test_episode_stats_report_means_over_the_ended_episodes_every_log_every_step
     assert (float(log["Success/a"]), float(log["Fall/a"]), float(log["Episode_length/a"])) == (0.5, 0.5, 20.0)
     assert float(log["Episode_Reward/r_x"]) == 1.5  # (1 + 2) / 2
     assert stats.take(4) == {}  # reported sums start over
+
+
+def test_observation_layout_names_where_every_term_sits():
+    env = make_env(student_obs=True, obs_hand_dof=True, obs_embodiment_label=True, obs_mount_offset=True,
+                   mount_noise_std=0.01)
+    env.step(torch.rand(NUM_ENVS, env.num_actions) * 2 - 1)
+    obs, layout = env.get_observations(), env.layout
+    for group in ("policy", "student"):
+        assert obs[group].shape[1] == layout.width(group)
+        assert torch.equal(obs[group][:, layout.slice(group, "actions")], env.actions)
+        assert torch.equal(obs[group][:, layout.slice(group, "mount_offset")], env.mount_offset)
+        assert torch.equal(obs[group][:, layout.slice(group, "embodiment_label")], env.embodiment_label)
+        hand_q = obs[group][:, layout.slice(group, "hand_dof")]
+        for sl, g in zip(env.slices, env.groups):
+            assert torch.allclose(hand_q[sl, :g.num_dof], g.qpos[:, g.hand_qadr])
+            assert (hand_q[sl, g.num_dof:] == 0).all()
+    assert env.student_cloud_slice == layout.slice("student", "cloud")
+    with pytest.raises(KeyError, match="has no term 'cloud'"):
+        layout.slice("policy", "cloud")
