@@ -112,14 +112,14 @@ def test_a_failed_capture_hands_the_env_a_fresh_generator_with_the_state_from_be
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
-def test_a_later_env_captures_its_step_after_an_earlier_env_is_freed():
+def test_an_env_captures_its_step_after_an_earlier_env_is_freed():
     """Freeing an env must not take Warp's handle of the shared stream from the models of the next one."""
     cfg = load_env_cfg(num_envs=4, hands=["allegro"], objects=["box"], allow_standin_retarget=True, device="cuda:0")
     first = GraspEnv(cfg)
+    env = GraspEnv(cfg, scene=load_scene_cfg(step_graph=True))  # built while the first still lives (as a loop does)
     first.close()
     del first
     gc.collect()
-    env = GraspEnv(cfg, scene=load_scene_cfg(step_graph=True))
     for _ in range(env.step_graph.warmup + 3):
         env.step(torch.zeros(4, env.num_actions, device="cuda:0"))
     assert env.step_graph.failed is None and env.step_graph.num_graphs == 1
