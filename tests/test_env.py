@@ -639,3 +639,14 @@ def test_observation_layout_names_where_every_term_sits():
     assert env.student_cloud_slice == layout.slice("student", "cloud")
     with pytest.raises(KeyError, match="has no term 'cloud'"):
         layout.slice("policy", "cloud")
+
+
+def test_close_lets_go_of_every_hand_model():
+    import gc
+    import weakref
+
+    env = make_env(hands=["allegro"], num_envs=2)
+    sim = weakref.ref(env.groups[0].sim)
+    env.close()
+    gc.collect()
+    assert sim() is None, "a part of the closed env still holds a hand model"

@@ -300,7 +300,9 @@ class GraspEnv(VecEnv):
 
     # ----------------------------------------------------------------------------------------- misc
     def close(self) -> None:
-        self.groups.clear()
+        """Let go of every hand's model and worlds (the parts hold them too), so their memory can be freed."""
+        for part in (self, self.action_map, self.resets, self.observations, self.buffers):
+            part.groups.clear()
 
     @property
     def envs_per_hand(self) -> dict[str, slice]:
