@@ -133,7 +133,7 @@ def test_raw_action_and_other_k_envs_start_from_eigengrasp_banks(captured, monke
     env = box_env(8, start_state_fraction=1.0, action_mode="raw")
     assert env.actions.shape == (8, env.num_actions) and env.num_actions > states[0].actions.shape[1]
     for i, g in enumerate(env.groups):
-        sl, a = env.slices[i], env.actions[env.slices[i]]
+        a = env.actions[env.slices[i]]
         assert float(a.abs().max()) <= 1.0 and bool((a[:, 6 + g.num_dof:] == 0).all())
         torch.testing.assert_close(env.hand_targets(i, a[:, 6:]), env.targets[i][:, 6:], atol=1e-5, rtol=0)
         assert float(a[:, 6:6 + g.num_dof].abs().sum()) > 0

@@ -17,7 +17,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from crossdex.cli.common import default_device, positive_int, usage_errors
+from crossdex.bench.env_bench import EnvBenchSettings, bench
+from crossdex.cli.common import add_overrides, default_device, positive_int, usage_errors
+from crossdex.config import parse_overrides
+from crossdex.envs import load_env_cfg
+from crossdex.hands import resolve_hands
+from crossdex.objects.catalog import resolve_scene_objects
+from crossdex.scene.config import load_scene_cfg
 
 
 def env_counts(text: str) -> list[int]:
@@ -44,26 +50,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--breakdown", action="store_true",
                    help="also time the parts of a step one by one (actions, physics and its MuJoCo Warp phases, "
                         "reward, resets, observations)")
-    p.add_argument("--device", default=None, help="default: cuda:0 where there is a GPU, else cpu")
+    p.add_argument("--device", default=default_device())
     p.add_argument("--steps", type=positive_int, default=200)
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--results-dir", type=Path, default=None, help="where the env_bench JSON goes (docs/results)")
-    p.add_argument("--scene", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/scene.yaml overrides for every measurement, e.g. substeps=2 ls_iterations=20")
-    p.add_argument("--env", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="cfg/env.yaml overrides for every measurement, e.g. arm_action=cartesian (a training recipe)")
+    add_overrides(p, "--scene", "cfg/scene.yaml overrides for every measurement, e.g. substeps=2 ls_iterations=20")
+    add_overrides(p, "--env", "cfg/env.yaml overrides for every measurement, e.g. arm_action=cartesian (a training "
+                              "recipe)")
     p.add_argument("--variant", nargs="*", action="append", default=None, metavar="KEY=VALUE",
                    help="one more setting to compare (scene overrides on top of --scene); repeat it")
 
 
 def run(args: argparse.Namespace) -> list[Path]:
-    from crossdex.bench.env_bench import EnvBenchSettings, bench
-    from crossdex.config import parse_overrides
-    from crossdex.envs import load_env_cfg
-    from crossdex.hands import resolve_hands
-    from crossdex.objects.catalog import resolve_scene_objects
-    from crossdex.scene.config import load_scene_cfg
-
     with usage_errors():  # a bad hand, object, key or value: one usage line, before any kernel compiles
         objects, hands = resolve_scene_objects(args.object), resolve_hands(args.hands)
         base = parse_overrides(args.scene, "--scene")
@@ -72,6 +70,6 @@ def run(args: argparse.Namespace) -> list[Path]:
         variants = [{**base, **parse_overrides(v, "--variant")} for v in (args.variant or [[]])]
         for v in variants:
             load_scene_cfg(**v)
-    s = EnvBenchSettings(hands, objects, args.device or default_device(), args.scenario, args.student,
+    s = EnvBenchSettings(hands, objects, args.device, args.scenario, args.student,
                          args.breakdown, args.steps, args.warmup, env_overrides, args.results_dir)
     return [bench(s, n, scene) for scene in variants for n in args.envs]

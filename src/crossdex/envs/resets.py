@@ -39,8 +39,8 @@ class Resets:
 
     def __init__(self, cfg: GraspEnvCfg, groups: Sequence[HandGroup], slices: Sequence[slice], num_actions: int,
                  object_start: Sequence[float], device: torch.device):
-        self.cfg, self.groups, self.slices, self.num_actions, self.device = cfg, list(groups), list(slices), \
-            num_actions, device
+        self.cfg, self.groups, self.slices = cfg, list(groups), list(slices)
+        self.num_actions, self.device = num_actions, device
         n = sum(g.num_envs for g in self.groups)
         self.mount_offset = torch.zeros(n, 3, device=device)
         self.object_xy0 = torch.zeros(n, 2, device=device)
